@@ -1,0 +1,1 @@
+//! Bodies: our own parametric default body (generated from measurements) and loading of any OBJ body.
