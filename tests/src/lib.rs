@@ -76,3 +76,28 @@ pub fn json_diff(got: &Value, want: &Value, tol: f64, path: &str) -> Option<Stri
         _ => Some(format!("{path}: got {got}, want {want}")),
     }
 }
+
+/// Run the `garmentfarm` command line in-process; returns the exit code.
+pub fn garmentfarm(args: &[&str]) -> i32 {
+    let mut all = vec!["garmentfarm"];
+    all.extend_from_slice(args);
+    garmentfarm::main_from(all)
+}
+
+/// Every file below `dir` as (relative path, bytes), sorted by path.
+pub fn tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(base: &std::path::Path, dir: &std::path::Path, out: &mut Vec<(String, Vec<u8>)>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                out.push((p.strip_prefix(base).unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}

@@ -27,7 +27,9 @@ fn golden_layout(spec: &Spec) -> Value {
     let stitches: Vec<Value> = spec
         .stitches
         .iter()
-        .map(|s| json!(s.0.iter().map(|r| json!({"edge": r.edge, "panel": spec.panel(r.panel).name})).collect::<Vec<_>>()))
+        .map(|s| {
+            json!(s.0.iter().map(|r| json!({"edge": r.edge, "panel": spec.panel(r.panel).name})).collect::<Vec<_>>())
+        })
         .collect();
     json!({
         "panel_order": spec.panel_order.iter().map(|&id| spec.panel(id).name.clone()).collect::<Vec<_>>(),
@@ -48,14 +50,17 @@ fn assert_pattern(spec: &Spec, want: &Value, what: &str) {
     }
     for (i, (g, w)) in got["panels"].as_array().unwrap().iter().zip(want["panels"].as_array().unwrap()).enumerate() {
         let name = w["name"].as_str().unwrap();
-        for (key, tol) in [("name", 0.0), ("edges", 1e-9), ("translation", 1e-9), ("rotation", 1e-9), ("vertices", 1e-6)] {
+        for (key, tol) in
+            [("name", 0.0), ("edges", 1e-9), ("translation", 1e-9), ("rotation", 1e-9), ("vertices", 1e-6)]
+        {
             if let Some(d) = json_diff(&g[key], &w[key], tol, &format!("panels[{i}]({name}).{key}")) {
                 panic!("{what}: {d}");
             }
         }
     }
     if let Some(Value::Bool(si)) = si {
-        let ours = gf_pattern::intersect::first_self_intersecting_panel(spec, IntersectionTest::ControlPolygon).is_some();
+        let ours =
+            gf_pattern::intersect::first_self_intersecting_panel(spec, IntersectionTest::ControlPolygon).is_some();
         assert_eq!(ours, si, "{what}: control-polygon self-intersection verdict");
     }
 }

@@ -62,8 +62,7 @@ pub fn polyline_self_intersects(pts: &[Vec2]) -> bool {
     for i in 0..n {
         let (a0, a1) = seg(i);
         let (amin, amax) = boxes[i];
-        for j in i + 1..n {
-            let (bmin, bmax) = boxes[j];
+        for (j, &(bmin, bmax)) in boxes.iter().enumerate().skip(i + 1) {
             if bmin.x > amax.x || bmax.x < amin.x || bmin.y > amax.y || bmax.y < amin.y {
                 continue;
             }

@@ -10,7 +10,13 @@ use std::io;
 pub fn py_float_repr(x: f64) -> String {
     if !x.is_finite() {
         // Python writes these as bare words; the loader rejects them, so they only appear if a caller asks.
-        return if x.is_nan() { "NaN".into() } else if x > 0.0 { "Infinity".into() } else { "-Infinity".into() };
+        return if x.is_nan() {
+            "NaN".into()
+        } else if x > 0.0 {
+            "Infinity".into()
+        } else {
+            "-Infinity".into()
+        };
     }
     let sci = format!("{:e}", x.abs()); // shortest round-trip digits: "d.ddde[-]x"
     let (mant, exp) = sci.split_once('e').expect("LowerExp always has an exponent");

@@ -25,8 +25,8 @@ pub use error::{FileError, SpecError};
 pub use intersect::IntersectionTest;
 pub use normalise::{normalise, NormaliseReport};
 pub use spec::{
-    Constraint, Direction, Edge, EdgeRef, Influence, InfluenceEdges, LengthEdge, Panel, PanelId, ParamKind, ParamValue, Parameter,
-    Properties, Spec, Stitch,
+    Constraint, Direction, Edge, EdgeRef, Influence, InfluenceEdges, LengthEdge, Panel, PanelId, ParamKind, ParamValue,
+    Parameter, Properties, Spec, Stitch,
 };
 
 use std::path::Path;

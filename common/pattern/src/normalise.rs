@@ -3,7 +3,7 @@
 //! panel order, parameter unit scaling.
 
 use crate::math::{cross2, euler_xyz_deg_to_mat, mat_to_euler_xyz_deg, Mat3, Vec2, Vec3};
-use crate::spec::{InfluenceEdges, ParamKind, ParamValue, PanelId, Spec};
+use crate::spec::{InfluenceEdges, PanelId, ParamKind, ParamValue, Spec};
 
 /// What normalisation did, for logs and tests.
 #[derive(Debug, Clone, Default, PartialEq)]

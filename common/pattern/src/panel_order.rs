@@ -2,7 +2,7 @@
 //! panel's highest bbox side midpoint in world space.
 
 use crate::math::Vec2;
-use crate::spec::{PanelId, Panel};
+use crate::spec::{Panel, PanelId};
 
 /// Grouping tolerance of the fuzzy sort, cm.
 const TOLERANCE_CM: f64 = 10.0;
@@ -19,7 +19,8 @@ fn reference_point(p: &Panel) -> [f64; 3] {
     let min = p.vertices.iter().fold(Vec2::splat(f64::INFINITY), |a, &v| a.min(v));
     let max = p.vertices.iter().fold(Vec2::splat(f64::NEG_INFINITY), |a, &v| a.max(v));
     let mid = (min + max) * 0.5;
-    let candidates = [Vec2::new(mid.x, max.y), Vec2::new(mid.x, min.y), Vec2::new(max.x, mid.y), Vec2::new(min.x, mid.y)];
+    let candidates =
+        [Vec2::new(mid.x, max.y), Vec2::new(mid.x, min.y), Vec2::new(max.x, mid.y), Vec2::new(min.x, mid.y)];
     let mut best = p.to_world(candidates[0]);
     for c in &candidates[1..] {
         let w = p.to_world(*c);

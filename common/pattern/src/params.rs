@@ -3,7 +3,7 @@
 
 use crate::error::SpecError;
 use crate::math::Vec2;
-use crate::spec::{Direction, Influence, InfluenceEdges, LengthEdge, ParamKind, ParamValue, Panel, Spec};
+use crate::spec::{Direction, Influence, InfluenceEdges, LengthEdge, Panel, ParamKind, ParamValue, Spec};
 use serde_json::{Map, Value};
 
 /// numpy `isclose(a, b)` with its default tolerances.
@@ -30,7 +30,7 @@ fn chain(panel: &Panel, ids: &[usize]) -> Vec<usize> {
 fn line(panel: &Panel, item: &LengthEdge, chain: &[usize]) -> Result<Vec2, SpecError> {
     let t = item.along.unwrap_or_else(|| panel.vertices[chain[chain.len() - 1]] - panel.vertices[chain[0]]);
     let len = t.length();
-    if !(len > 1e-12) || !len.is_finite() {
+    if len.is_nan() || len <= 1e-12 || len.is_infinite() {
         return Err(SpecError::invalid(
             format!("pattern.panels.{}", panel.name),
             format!("edges {:?} collapsed to a point: cannot change their length", item.ids),
@@ -75,16 +75,34 @@ fn projected_length(panel: &Panel, item: &LengthEdge) -> Result<f64, SpecError> 
     Ok(t.dot(panel.vertices[ids[ids.len() - 1]] - panel.vertices[ids[0]]))
 }
 
-fn apply_influences(panels: &mut [Panel], infs: &[Influence], kind: ParamKind, value: &ParamValue, reverse: bool) -> Result<(), SpecError> {
+fn apply_influences(
+    panels: &mut [Panel],
+    infs: &[Influence],
+    kind: ParamKind,
+    value: &ParamValue,
+    reverse: bool,
+) -> Result<(), SpecError> {
     let inv = |x: f64| -> Result<f64, SpecError> {
         match kind {
             ParamKind::AdditiveLength => Ok(-x),
-            _ if isclose(x, 0.0) => Err(SpecError::invalid("parameters", format!("cannot undo a {} factor of {x}", kind.as_str()))),
+            _ if isclose(x, 0.0) => {
+                Err(SpecError::invalid("parameters", format!("cannot undo a {} factor of {x}", kind.as_str())))
+            }
             _ => Ok(1.0 / x),
         }
     };
-    let vals: Vec<f64> = if reverse { value.as_slice().iter().map(|&x| inv(x)).collect::<Result<_, _>>()? } else { value.as_slice().to_vec() };
-    let order = |n: usize| -> Box<dyn Iterator<Item = usize>> { if reverse { Box::new((0..n).rev()) } else { Box::new(0..n) } };
+    let vals: Vec<f64> = if reverse {
+        value.as_slice().iter().map(|&x| inv(x)).collect::<Result<_, _>>()?
+    } else {
+        value.as_slice().to_vec()
+    };
+    let order = |n: usize| -> Box<dyn Iterator<Item = usize>> {
+        if reverse {
+            Box::new((0..n).rev())
+        } else {
+            Box::new(0..n)
+        }
+    };
     for i in order(infs.len()) {
         let inf = &infs[i];
         let panel = &mut panels[inf.panel.0];
@@ -92,7 +110,10 @@ fn apply_influences(panels: &mut [Panel], infs: &[Influence], kind: ParamKind, v
             InfluenceEdges::Curve(ids) => {
                 for k in order(ids.len()) {
                     let c = panel.edges[ids[k]].curvature.as_mut().ok_or_else(|| {
-                        SpecError::invalid(format!("pattern.panels.{}.edges[{}]", panel.name, ids[k]), "curve parameter on an edge without curvature")
+                        SpecError::invalid(
+                            format!("pattern.panels.{}.edges[{}]", panel.name, ids[k]),
+                            "curve parameter on an edge without curvature",
+                        )
                     })?;
                     match vals.as_slice() {
                         [v] => c.y *= v,
@@ -173,7 +194,10 @@ impl Spec {
                     for it in items {
                         if it.value != 1.0 {
                             if isclose(it.value, 0.0) {
-                                return Err(SpecError::invalid(format!("constraints.{}", c.name), "cannot undo a zero scale"));
+                                return Err(SpecError::invalid(
+                                    format!("constraints.{}", c.name),
+                                    "cannot undo a zero scale",
+                                ));
                             }
                             extend(panel, it, Edit::Scale(1.0 / it.value))?;
                         }
@@ -199,7 +223,8 @@ impl Spec {
     pub fn apply_values(&mut self, values: &Map<String, Value>) -> Result<(), SpecError> {
         for (name, v) in values {
             let path = format!("values.{name}");
-            let p = self.parameter(name).ok_or_else(|| SpecError::invalid(&path, format!("unknown parameter `{name}`")))?;
+            let p =
+                self.parameter(name).ok_or_else(|| SpecError::invalid(&path, format!("unknown parameter `{name}`")))?;
             parse_value(v, p.kind, &p.value, &path)?;
         }
         self.restore_template(true)?;
@@ -228,7 +253,9 @@ fn parse_value(v: &Value, kind: ParamKind, like: &ParamValue, path: &str) -> Res
         }
     };
     let out = match v {
-        Value::Array(a) => ParamValue::List(a.iter().enumerate().map(|(i, x)| finite(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?),
+        Value::Array(a) => ParamValue::List(
+            a.iter().enumerate().map(|(i, x)| finite(x, &format!("{path}[{i}]"))).collect::<Result<_, _>>()?,
+        ),
         x => ParamValue::Scalar(finite(x, path)?),
     };
     match (&out, like) {
@@ -237,7 +264,15 @@ fn parse_value(v: &Value, kind: ParamKind, like: &ParamValue, path: &str) -> Res
         _ => {
             return Err(SpecError::invalid(
                 path,
-                format!("a {} parameter expects {} here", kind.as_str(), if let ParamValue::List(b) = like { format!("a list of {} numbers", b.len()) } else { "one number".into() }),
+                format!(
+                    "a {} parameter expects {} here",
+                    kind.as_str(),
+                    if let ParamValue::List(b) = like {
+                        format!("a list of {} numbers", b.len())
+                    } else {
+                        "one number".into()
+                    }
+                ),
             ))
         }
     }

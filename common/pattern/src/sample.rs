@@ -28,7 +28,9 @@ fn fnv1a(s: &str) -> u64 {
 /// The seed of sample `index` of template `template` in a dataset with seed `dataset_seed`. Stable forever:
 /// changing it changes every dataset.
 pub fn sample_seed(dataset_seed: u64, template: &str, index: u64) -> u64 {
-    mix64(mix64(dataset_seed) ^ mix64(fnv1a(template)).rotate_left(17) ^ mix64(index.wrapping_add(0x5851_F42D_4C95_7F2D)))
+    mix64(
+        mix64(dataset_seed) ^ mix64(fnv1a(template)).rotate_left(17) ^ mix64(index.wrapping_add(0x5851_F42D_4C95_7F2D)),
+    )
 }
 
 /// `<template>_<10 chars of [A-Z0-9]>`, from the sample seed (stream 0 of its ChaCha8 generator).
@@ -76,7 +78,13 @@ fn draw_values(template: &Spec, rng: &mut ChaCha8Rng) -> Vec<ParamValue> {
 }
 
 /// Sample one design from a template that is at its default values.
-pub fn sample_design(template: &Spec, template_name: &str, seed: u64, test: IntersectionTest, max_attempts: u32) -> Result<Sample, SpecError> {
+pub fn sample_design(
+    template: &Spec,
+    template_name: &str,
+    seed: u64,
+    test: IntersectionTest,
+    max_attempts: u32,
+) -> Result<Sample, SpecError> {
     let name = sample_name(template_name, seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(1);

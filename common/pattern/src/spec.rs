@@ -20,13 +20,20 @@ pub struct EdgeRef {
 
 /// One edge of a panel loop: straight, or a quadratic Bezier whose control point is `curvature` in the relative
 /// convention of SPEC B.1.2 (fraction along the chord, fraction to its left).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Edge {
     pub start: usize,
     pub end: usize,
     pub curvature: Option<Vec2>,
     /// Index of this edge's object in the document as read (edges are reordered by normalisation).
     pub(crate) raw_index: usize,
+}
+
+/// Equality of geometry and topology; where the edge sat in the file does not count.
+impl PartialEq for Edge {
+    fn eq(&self, o: &Self) -> bool {
+        self.start == o.start && self.end == o.end && self.curvature == o.curvature
+    }
 }
 
 impl Edge {
@@ -359,7 +366,10 @@ mod parse {
             let path = format!("pattern.stitches[{i}]");
             let sides = arr(s, &path)?;
             if sides.len() != 2 {
-                return Err(SpecError::invalid(&path, format!("a stitch joins exactly 2 edges, found {}", sides.len())));
+                return Err(SpecError::invalid(
+                    &path,
+                    format!("a stitch joins exactly 2 edges, found {}", sides.len()),
+                ));
             }
             let mut refs = [EdgeRef { panel: PanelId(0), edge: 0 }; 2];
             for (k, side) in sides.iter().enumerate() {
@@ -371,7 +381,10 @@ mod parse {
                 let edge = index(field(m, "edge", &sp)?, &ep)?;
                 let n = panels[panel.0].edges.len();
                 if edge >= n {
-                    return Err(SpecError::invalid(ep, format!("edge {edge} out of range: panel `{}` has {n} edges", panels[panel.0].name)));
+                    return Err(SpecError::invalid(
+                        ep,
+                        format!("edge {edge} out of range: panel `{}` has {n} edges", panels[panel.0].name),
+                    ));
                 }
                 refs[k] = EdgeRef { panel, edge };
             }
@@ -435,7 +448,10 @@ mod parse {
         for (i, n) in arr(v, key)?.iter().enumerate() {
             let path = format!("{key}[{i}]");
             let n = string(n, &path)?;
-            let idx = names.iter().position(|x| *x == n).ok_or_else(|| SpecError::invalid(&path, format!("unknown name `{n}`")))?;
+            let idx = names
+                .iter()
+                .position(|x| *x == n)
+                .ok_or_else(|| SpecError::invalid(&path, format!("unknown name `{n}`")))?;
             if out.contains(&idx) {
                 return Err(SpecError::invalid(path, format!("`{n}` listed twice")));
             }
@@ -493,7 +509,10 @@ mod parse {
         let ep = join(path, "edges");
         let raw_edges = arr(field(m, "edges", path)?, &ep)?;
         if raw_edges.len() < 2 {
-            return Err(SpecError::invalid(ep, format!("an edge loop needs at least 2 edges, found {}", raw_edges.len())));
+            return Err(SpecError::invalid(
+                ep,
+                format!("an edge loop needs at least 2 edges, found {}", raw_edges.len()),
+            ));
         }
         let mut edges = Vec::with_capacity(raw_edges.len());
         for (i, e) in raw_edges.iter().enumerate() {
@@ -509,7 +528,10 @@ mod parse {
                 let ip = format!("{pp}[{k}]");
                 ids[k] = index(&ends[k], &ip)?;
                 if ids[k] >= vertices.len() {
-                    return Err(SpecError::invalid(ip, format!("vertex {} out of range: panel `{name}` has {} vertices", ids[k], vertices.len())));
+                    return Err(SpecError::invalid(
+                        ip,
+                        format!("vertex {} out of range: panel `{name}` has {} vertices", ids[k], vertices.len()),
+                    ));
                 }
             }
             if ids[0] == ids[1] || vertices[ids[0]] == vertices[ids[1]] {
@@ -526,7 +548,10 @@ mod parse {
             if edges[i].end != next.start {
                 return Err(SpecError::invalid(
                     format!("{ep}[{}]", (i + 1) % edges.len()),
-                    format!("edge loop does not close: edge {i} ends at vertex {} but the next edge starts at vertex {}", edges[i].end, next.start),
+                    format!(
+                        "edge loop does not close: edge {i} ends at vertex {} but the next edge starts at vertex {}",
+                        edges[i].end, next.start
+                    ),
                 ));
             }
         }
@@ -538,7 +563,10 @@ mod parse {
     fn edge_id(v: &Value, path: &str, panel: &Panel) -> R<usize> {
         let id = index(v, path)?;
         if id >= panel.edges.len() {
-            return Err(SpecError::invalid(path, format!("edge {id} out of range: panel `{}` has {} edges", panel.name, panel.edges.len())));
+            return Err(SpecError::invalid(
+                path,
+                format!("edge {id} out of range: panel `{}` has {} edges", panel.name, panel.edges.len()),
+            ));
         }
         Ok(id)
     }
@@ -551,7 +579,13 @@ mod parse {
                 if a.is_empty() {
                     return Err(SpecError::invalid(ip, "a meta-edge needs at least one edge id"));
                 }
-                (a.iter().enumerate().map(|(i, x)| edge_id(x, &format!("{ip}[{i}]"), panel)).collect::<R<Vec<_>>>()?, true)
+                (
+                    a.iter()
+                        .enumerate()
+                        .map(|(i, x)| edge_id(x, &format!("{ip}[{i}]"), panel))
+                        .collect::<R<Vec<_>>>()?,
+                    true,
+                )
             }
             x => (vec![edge_id(x, &ip, panel)?], false),
         };
@@ -560,7 +594,12 @@ mod parse {
             "start" => Direction::Start,
             "end" => Direction::End,
             "both" => Direction::Both,
-            other => return Err(SpecError::invalid(dp, format!("expected \"start\", \"end\" or \"both\", found \"{other}\""))),
+            other => {
+                return Err(SpecError::invalid(
+                    dp,
+                    format!("expected \"start\", \"end\" or \"both\", found \"{other}\""),
+                ))
+            }
         };
         let along = match m.get("along") {
             None | Some(Value::Null) => None,
@@ -606,7 +645,10 @@ mod parse {
                     let xp = format!("{lp}[{k}]");
                     let id = edge_id(x, &xp, pan)?;
                     if pan.edges[id].curvature.is_none() {
-                        return Err(SpecError::invalid(xp, format!("curve parameter on edge {id} of panel `{}`, which has no curvature", pan.name)));
+                        return Err(SpecError::invalid(
+                            xp,
+                            format!("curve parameter on edge {id} of panel `{}`, which has no curvature", pan.name),
+                        ));
                     }
                     ids.push(id);
                 }
@@ -624,7 +666,13 @@ mod parse {
         Ok(out)
     }
 
-    fn parameter(name: &str, v: &Value, path: &str, panels: &[Panel], find: &dyn Fn(&str, &str) -> R<PanelId>) -> R<Parameter> {
+    fn parameter(
+        name: &str,
+        v: &Value,
+        path: &str,
+        panels: &[Panel],
+        find: &dyn Fn(&str, &str) -> R<PanelId>,
+    ) -> R<Parameter> {
         let m = obj(v, path)?;
         let tp = join(path, "type");
         let kind = match string(field(m, "type", path)?, &tp)? {
@@ -632,17 +680,26 @@ mod parse {
             "additive_length" => ParamKind::AdditiveLength,
             "curve" => ParamKind::Curve,
             other => {
-                return Err(SpecError::invalid(tp, format!("unknown parameter type \"{other}\" (expected length, additive_length or curve)")))
+                return Err(SpecError::invalid(
+                    tp,
+                    format!("unknown parameter type \"{other}\" (expected length, additive_length or curve)"),
+                ))
             }
         };
         let vp = join(path, "value");
         let value = match field(m, "value", path)? {
             Value::Array(a) => {
                 if kind != ParamKind::Curve {
-                    return Err(SpecError::invalid(vp, "multiple scaling factors are only supported for curve parameters"));
+                    return Err(SpecError::invalid(
+                        vp,
+                        "multiple scaling factors are only supported for curve parameters",
+                    ));
                 }
                 if a.len() != 2 {
-                    return Err(SpecError::invalid(vp, format!("a curve parameter list holds 2 factors, found {}", a.len())));
+                    return Err(SpecError::invalid(
+                        vp,
+                        format!("a curve parameter list holds 2 factors, found {}", a.len()),
+                    ));
                 }
                 ParamValue::List(a.iter().enumerate().map(|(i, x)| number(x, &format!("{vp}[{i}]"))).collect::<R<_>>()?)
             }
@@ -655,7 +712,10 @@ mod parse {
             ParamValue::List(vals) => {
                 let a = arr(rv, &rp)?;
                 if a.len() != vals.len() {
-                    return Err(SpecError::invalid(rp, format!("expected one [lo, hi] range per value ({}), found {}", vals.len(), a.len())));
+                    return Err(SpecError::invalid(
+                        rp,
+                        format!("expected one [lo, hi] range per value ({}), found {}", vals.len(), a.len()),
+                    ));
                 }
                 a.iter().enumerate().map(|(i, r)| numbers::<2>(r, &format!("{rp}[{i}]"))).collect::<R<_>>()?
             }
@@ -663,14 +723,23 @@ mod parse {
         for (i, [lo, hi]) in range.iter().enumerate() {
             if lo > hi {
                 let p = if range.len() == 1 { rp.clone() } else { format!("{rp}[{i}]") };
-                return Err(SpecError::invalid(p, format!("empty range [{lo}, {hi}]: the low end is above the high end")));
+                return Err(SpecError::invalid(
+                    p,
+                    format!("empty range [{lo}, {hi}]: the low end is above the high end"),
+                ));
             }
         }
         let influence = influences(field(m, "influence", path)?, &join(path, "influence"), Some(kind), panels, find)?;
         Ok(Parameter { name: name.to_owned(), kind, value, range, influence })
     }
 
-    fn constraint(name: &str, v: &Value, path: &str, panels: &[Panel], find: &dyn Fn(&str, &str) -> R<PanelId>) -> R<Constraint> {
+    fn constraint(
+        name: &str,
+        v: &Value,
+        path: &str,
+        panels: &[Panel],
+        find: &dyn Fn(&str, &str) -> R<PanelId>,
+    ) -> R<Constraint> {
         let m = obj(v, path)?;
         let tp = join(path, "type");
         let t = string(field(m, "type", path)?, &tp)?;
@@ -716,7 +785,8 @@ mod write {
                     st.0.iter()
                         .enumerate()
                         .map(|(k, r)| {
-                            let mut m = old.and_then(|a| a.get(k)).and_then(Value::as_object).cloned().unwrap_or_default();
+                            let mut m =
+                                old.and_then(|a| a.get(k)).and_then(Value::as_object).cloned().unwrap_or_default();
                             set(&mut m, "panel", Value::from(s.panels[r.panel.0].name.clone()));
                             set(&mut m, "edge", Value::from(r.edge));
                             Value::Object(m)
@@ -732,8 +802,10 @@ mod write {
         let props = obj_mut(root.entry("properties").or_insert(Value::Null));
         set(props, "curvature_coords", Value::from("relative"));
         if props.contains_key("units_in_meter") {
+            // The original writes the integer 100 once converted.
             let o = props.get("units_in_meter").cloned();
-            set(props, "units_in_meter", num(o.as_ref(), 100.0));
+            let v = if o.as_ref().and_then(Value::as_f64) == Some(100.0) { o.unwrap() } else { Value::from(100) };
+            set(props, "units_in_meter", v);
         }
         props.remove("original_units_in_meter");
         if props.contains_key("normalize_panel_translation") || s.properties.normalize_panel_translation {
@@ -745,7 +817,8 @@ mod write {
             let raw_params = raw.get("parameters").and_then(Value::as_object);
             let mut params = Map::new();
             for p in &s.parameters {
-                let old = raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object).cloned().unwrap_or_default();
+                let old =
+                    raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object).cloned().unwrap_or_default();
                 params.insert(p.name.clone(), parameter(p, old, &s.panels));
             }
             set(&mut root, "parameters", Value::Object(params));
@@ -825,7 +898,9 @@ mod write {
             ParamValue::Scalar(_) => num_array(or.as_ref(), &p.range[0]),
             ParamValue::List(_) => {
                 let olds = or.as_ref().and_then(Value::as_array);
-                Value::Array(p.range.iter().enumerate().map(|(i, r)| num_array(olds.and_then(|a| a.get(i)), r)).collect())
+                Value::Array(
+                    p.range.iter().enumerate().map(|(i, r)| num_array(olds.and_then(|a| a.get(i)), r)).collect(),
+                )
             }
         };
         set(&mut m, "range", range);

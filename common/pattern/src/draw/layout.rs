@@ -10,7 +10,8 @@ pub fn svg_scale(spec: &Spec) -> f64 {
         .panels
         .iter()
         .map(|p| {
-            let (lo, hi) = p.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.x), hi.max(v.x)));
+            let (lo, hi) =
+                p.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.x), hi.max(v.x)));
             hi - lo
         })
         .sum();
@@ -77,9 +78,11 @@ impl Drawing {
         let mut height = 0.0f64;
         for &pid in &spec.panel_order {
             let p = spec.panel(pid);
-            let (min_x, max_y) = p.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v.x), b.max(v.y)));
+            let (min_x, max_y) =
+                p.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v.x), b.max(v.y)));
             let offset = Vec2::new(right + MARGIN, MARGIN);
-            let px: Vec<Vec2> = p.vertices.iter().map(|v| Vec2::new(v.x - min_x, max_y - v.y) * scale + offset).collect();
+            let px: Vec<Vec2> =
+                p.vertices.iter().map(|v| Vec2::new(v.x - min_x, max_y - v.y) * scale + offset).collect();
             let mut path = vec![PathCmd::Move(px[p.edges[0].start])];
             for e in &p.edges {
                 let (s, t) = (px[e.start], px[e.end]);

@@ -5,4 +5,4 @@ mod layout;
 mod png_out;
 mod svg_out;
 
-pub use layout::{svg_scale, Drawing, Label, PathCmd, PanelDrawing};
+pub use layout::{svg_scale, Drawing, Label, PanelDrawing, PathCmd};

@@ -17,12 +17,10 @@ impl Drawing {
         }
         let mut pm = Pixmap::new(w, h)?;
         pm.fill(Color::WHITE);
-        let mut fill = Paint::default();
-        fill.anti_alias = true;
+        let mut fill = Paint { anti_alias: true, ..Paint::default() };
         let [r, g, b] = PANEL_FILL;
         fill.set_color_rgba8(r, g, b, 255);
-        let mut ink = Paint::default();
-        ink.anti_alias = true;
+        let mut ink = Paint { anti_alias: true, ..Paint::default() };
         ink.set_color_rgba8(0, 0, 0, 255);
         let stroke = Stroke { width: 1.0, ..Stroke::default() };
         for p in &self.panels {

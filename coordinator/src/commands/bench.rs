@@ -1,0 +1,129 @@
+//! `garmentfarm bench ...`: throughput measurements (never asserted in tests; run them by hand or in CI logs).
+
+use super::sample::{sample_dataset, SampleOptions};
+use super::templates::{self, Template};
+use crate::cli::BenchSampleArgs;
+use crate::CommandError;
+use gf_pattern::sample::{sample_design, sample_seed, DEFAULT_MAX_ATTEMPTS};
+use gf_pattern::IntersectionTest;
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The original Python implementation on this machine (median over its templates), designs per minute.
+const ORIGINAL_IN_MEMORY_PER_MIN: f64 = 12_800.0;
+const ORIGINAL_WITH_FILES_PER_MIN: f64 = 1_800.0;
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool, CommandError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CommandError::Other(anyhow::anyhow!("thread pool: {e}")))
+}
+
+fn default_templates() -> Result<Vec<Template>, CommandError> {
+    let reference = PathBuf::from("../shared/reference/templates");
+    if reference.is_dir() {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(&reference)
+            .map_err(|e| CommandError::io(&reference, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        paths.sort();
+        templates::load_all(&paths)
+    } else {
+        templates::builtin()
+    }
+}
+
+/// Designs per minute sampling in memory (no files).
+fn in_memory(t: &Template, count: u64, threads: usize) -> Result<f64, CommandError> {
+    let pool = pool(threads)?;
+    let start = Instant::now();
+    let ok: u64 = pool.install(|| {
+        (0..count)
+            .into_par_iter()
+            .map(|i| {
+                let s = sample_design(
+                    &t.spec,
+                    &t.name,
+                    sample_seed(7, &t.name, i),
+                    IntersectionTest::Curve,
+                    DEFAULT_MAX_ATTEMPTS,
+                );
+                u64::from(s.is_ok_and(|s| s.spec.is_some()))
+            })
+            .sum()
+    });
+    std::hint::black_box(ok);
+    Ok(count as f64 / start.elapsed().as_secs_f64() * 60.0)
+}
+
+/// Designs per minute with specification.json + SVG + PNG written per design.
+fn with_files(t: &Template, count: u64, threads: usize) -> Result<f64, CommandError> {
+    let pool = pool(threads)?;
+    let scratch = std::env::temp_dir().join(format!("garmentfarm-bench-{}-{}", std::process::id(), t.name));
+    let _ = std::fs::remove_dir_all(&scratch);
+    let opts = SampleOptions {
+        count,
+        seed: 7,
+        test: IntersectionTest::Curve,
+        max_attempts: DEFAULT_MAX_ATTEMPTS,
+        name: None,
+        progress: false,
+    };
+    let start = Instant::now();
+    let r = pool.install(|| sample_dataset(std::slice::from_ref(t), &opts, &scratch));
+    let secs = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&scratch);
+    r?;
+    Ok(count as f64 / secs * 60.0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+pub fn sample(args: &BenchSampleArgs) -> Result<(), CommandError> {
+    let ts = if args.templates.is_empty() { default_templates()? } else { templates::load_all(&args.templates)? };
+    let all = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!(
+        "designs per minute; in memory: {} designs, with files (spec + SVG + PNG): {} designs",
+        args.count, args.file_count
+    );
+    println!(
+        "{:<30} {:>14} {:>14} {:>14} {:>14}",
+        "template",
+        "mem 1 thr",
+        format!("mem {all} thr"),
+        "files 1 thr",
+        format!("files {all} thr")
+    );
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for t in &ts {
+        let row = [
+            in_memory(t, args.count, 1)?,
+            in_memory(t, args.count, all)?,
+            with_files(t, args.file_count, 1)?,
+            with_files(t, args.file_count, all)?,
+        ];
+        println!("{:<30} {:>14.0} {:>14.0} {:>14.0} {:>14.0}", t.name, row[0], row[1], row[2], row[3]);
+        for (c, x) in cols.iter_mut().zip(row) {
+            c.push(x);
+        }
+    }
+    let m: Vec<f64> = cols.into_iter().map(median).collect();
+    println!("{:<30} {:>14.0} {:>14.0} {:>14.0} {:>14.0}", "median", m[0], m[1], m[2], m[3]);
+    println!(
+        "vs the original (in memory {ORIGINAL_IN_MEMORY_PER_MIN}/min, with files {ORIGINAL_WITH_FILES_PER_MIN}/min): in memory x{:.0} (target x100), with files x{:.0} (target x20)",
+        m[1] / ORIGINAL_IN_MEMORY_PER_MIN,
+        m[3] / ORIGINAL_WITH_FILES_PER_MIN
+    );
+    Ok(())
+}

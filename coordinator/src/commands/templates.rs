@@ -1,0 +1,70 @@
+//! Where templates come from: files named on the command line, or the built-in set embedded at build time.
+
+use crate::CommandError;
+use gf_pattern::{load_spec_str, Spec};
+use std::path::{Path, PathBuf};
+
+include!(concat!(env!("OUT_DIR"), "/builtin_templates.rs"));
+
+/// A template ready to sample from: normalised, at its default values.
+#[derive(Debug, Clone)]
+pub struct Template {
+    /// Name used for sample names and file names (SPEC B.8 rule: file stem, or parent folder).
+    pub name: String,
+    /// How `dataset_properties.json` refers to it: the file name.
+    pub file_name: String,
+    /// Where it came from, for messages.
+    pub origin: String,
+    pub spec: Spec,
+    /// Drawing scale, fixed per template (SPEC B.6.1).
+    pub svg_scale: f64,
+}
+
+fn from_text(name: String, file_name: String, origin: String, text: &str) -> Result<Template, CommandError> {
+    let (mut spec, _) = load_spec_str(text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    // Sampling starts from the default state; a template saved with other values is restored first.
+    spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    let svg_scale = gf_pattern::draw::svg_scale(&spec);
+    Ok(Template { name, file_name, origin, spec, svg_scale })
+}
+
+/// Load a template file (errors name the file and the JSON path; exit code 2).
+pub fn load_file(path: &Path) -> Result<Template, CommandError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+    let name = gf_pattern::spec_name_from_path(path);
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| name.clone());
+    from_text(name, file_name, path.display().to_string(), &text)
+}
+
+/// All built-in templates, in file-name order.
+pub fn builtin() -> Result<Vec<Template>, CommandError> {
+    BUILTIN_TEMPLATES
+        .iter()
+        .map(|(file, text)| {
+            let name = file.trim_end_matches(".json").to_owned();
+            from_text(name, (*file).to_owned(), format!("built-in template {file}"), text)
+        })
+        .collect()
+}
+
+/// The named files, or the built-in set when none is named. Duplicate template names are an error (sample
+/// names would collide).
+pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Template>, CommandError> {
+    let ts = if paths.is_empty() {
+        builtin()?
+    } else {
+        paths.iter().map(|p| load_file(p)).collect::<Result<Vec<_>, _>>()?
+    };
+    if ts.is_empty() {
+        return Err(CommandError::input("no templates given and none built in"));
+    }
+    for (i, t) in ts.iter().enumerate() {
+        if let Some(o) = ts[..i].iter().find(|o| o.name == t.name) {
+            return Err(CommandError::input(format!(
+                "{} and {}: two templates named `{}`",
+                o.origin, t.origin, t.name
+            )));
+        }
+    }
+    Ok(ts)
+}

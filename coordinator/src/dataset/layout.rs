@@ -1,0 +1,27 @@
+//! File names of the 2021 dataset layout (SPEC B.8, B.11.1).
+
+/// Name of the dataset's properties file in its root.
+pub const PROPERTIES_FILE: &str = "dataset_properties.json";
+/// A datapoint's spec file inside its folder.
+pub const SPEC_FILE: &str = "specification.json";
+
+pub fn pattern_svg(name: &str) -> String {
+    format!("{name}_pattern.svg")
+}
+
+pub fn pattern_png(name: &str) -> String {
+    format!("{name}_pattern.png")
+}
+
+/// The template copy in the dataset root: `<template>_template_specification.json`.
+pub fn template_spec(template: &str) -> String {
+    format!("{template}_template_specification.json")
+}
+
+pub fn template_svg(template: &str) -> String {
+    format!("{template}_template_pattern.svg")
+}
+
+pub fn template_png(template: &str) -> String {
+    format!("{template}_template_pattern.png")
+}
