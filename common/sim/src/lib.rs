@@ -1,4 +1,10 @@
-//! CPU implicit cloth solver.
+//! CPU implicit cloth solver for draping garments.
+//!
+//! Data flow: a [`gf_mesh::Garment`] -> [`model::Model`] (nodes, masses, rest shapes, bending stencils,
+//! sparsity) -> [`step::step`] (backward Euler, one Newton step, filtered PCG in [`cg`]) driven by
+//! [`drape::drape`] (sewing, welding, draping, stopping). Energies: [`membrane`], [`bending`], [`spring`];
+//! contacts through the [`collider::Collider`] trait. No I/O, no async; results do not depend on the
+//! number of threads (fixed-order reductions in [`sparse`]).
 
 pub mod math;
 pub mod membrane;
@@ -7,3 +13,9 @@ pub mod bending;
 pub mod cg;
 pub mod sparse;
 pub mod spring;
+pub mod collider;
+pub mod config;
+pub mod model;
+pub mod step;
+pub mod drape;
+mod scenario_tests;

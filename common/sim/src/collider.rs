@@ -1,0 +1,57 @@
+//! What the solver needs from a collider (the body): the closest surface point within a distance, signed
+//! (positive outside), with the outward normal there. Implemented over the BVH by the caller; simple
+//! analytic colliders serve the tests.
+
+use crate::math::Vec3;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Proximity {
+    /// Signed distance (cm): positive outside the body, negative inside.
+    pub distance: f64,
+    /// Outward unit normal of the surface at the closest point.
+    pub normal: Vec3,
+}
+
+pub trait Collider: Sync {
+    /// The surface near `p`, if it is closer than `max_distance` (or `p` is inside).
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity>;
+}
+
+/// No collider at all.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoCollider;
+
+impl Collider for NoCollider {
+    fn proximity(&self, _: Vec3, _: f64) -> Option<Proximity> {
+        None
+    }
+}
+
+/// The half-space y >= height (a floor), for tests.
+#[derive(Debug, Clone, Copy)]
+pub struct Floor {
+    pub height: f64,
+}
+
+impl Collider for Floor {
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        let d = p.y - self.height;
+        (d < max_distance).then_some(Proximity { distance: d, normal: Vec3::Y })
+    }
+}
+
+/// A solid sphere, for tests.
+#[derive(Debug, Clone, Copy)]
+pub struct Sphere {
+    pub centre: Vec3,
+    pub radius: f64,
+}
+
+impl Collider for Sphere {
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        let r = p - self.centre;
+        let len = r.length();
+        let d = len - self.radius;
+        (d < max_distance).then(|| Proximity { distance: d, normal: if len > 0.0 { r / len } else { Vec3::Y } })
+    }
+}

@@ -1,0 +1,232 @@
+//! Simulation settings: our own JSON form (every field optional, defaults below), and the 2021 sim-props
+//! files (SPEC B.7.2), from which the stop rule and the quality thresholds are taken.
+//!
+//! Units: cm, kg, s. Stiffnesses are per unit rest area (kg/s^2 = N/m), bending in kg cm^2/s^2.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Material {
+    /// Area density, kg/cm^2 (1.5e-5 = 150 g/m^2, a cotton jersey).
+    pub density: f64,
+    /// Baraff-Witkin stretch stiffness (N/m).
+    pub stretch: f64,
+    /// Shear stiffness (N/m).
+    pub shear: f64,
+    /// Factor on stretch when compressed; small so cloth buckles instead of resisting.
+    pub compression_ratio: f64,
+    /// Bending stiffness (kg cm^2/s^2; 0.02 = 2e-6 N m).
+    pub bend: f64,
+    /// Mass-proportional damping (1/s): slows every motion, including falling.
+    pub air_damping: f64,
+    /// Stiffness-proportional (Rayleigh) damping (s): damps stretch and bending oscillations only.
+    pub stiffness_damping: f64,
+    /// Coulomb friction coefficient against the body.
+    pub friction: f64,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            density: 1.5e-5,
+            stretch: 60.0,
+            shear: 6.0,
+            compression_ratio: 0.05,
+            bend: 0.02,
+            air_damping: 0.5,
+            stiffness_damping: 0.1,
+            friction: 0.3,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Thresholds {
+    /// `intersect_colliders`: summed length (cm) of body edges crossing the cloth above which the drape fails
+    /// (the 2021 measure; 100 in the default 2021 config).
+    pub body_edges_crossing_cm: f64,
+    /// `intersect_colliders`: cloth edges crossing the body surface allowed.
+    pub cloth_edges_crossing: usize,
+    /// `intersect_colliders`: fraction of nodes deeper than `deep_cm` inside the body allowed.
+    pub deep_node_fraction: f64,
+    pub deep_cm: f64,
+    /// `intersect_self`: cloth edges hitting non-adjacent cloth faces allowed (hit faces counted, 2021 rule).
+    pub self_hits: usize,
+    /// `seam_open`: largest gap (cm) a sewn pair may keep at the end of sewing.
+    pub seam_gap_cm: f64,
+    /// `slid_off`: fraction of nodes that fell more than `slid_drop_cm` below their lowest start height.
+    pub slid_fraction: f64,
+    pub slid_drop_cm: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Self {
+            body_edges_crossing_cm: 100.0,
+            cloth_edges_crossing: 35,
+            deep_node_fraction: 0.005,
+            deep_cm: 0.5,
+            self_hits: 300,
+            seam_gap_cm: 0.3,
+            slid_fraction: 0.2,
+            slid_drop_cm: 20.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// Target mesh edge length (cm).
+    pub resolution_cm: f64,
+    /// Time step (s).
+    pub time_step: f64,
+    /// Gravity along -Y (cm/s^2).
+    pub gravity: f64,
+    /// Steps with gravity off while seams are pulled together.
+    pub max_sewing_steps: usize,
+    /// Sewing ends when every pair is closer than this (cm); pairs are then welded.
+    pub sewing_close_cm: f64,
+    /// Sewing spring stiffness (N/m per pair, scaled by node mass) and force cap (kg cm/s^2 per pair).
+    pub sewing_stiffness: f64,
+    pub sewing_force_cap: f64,
+    /// Draping steps budget (after sewing).
+    pub max_steps: usize,
+    /// A drape that stops before this many draping steps is flagged `fast_finish`.
+    pub min_steps: usize,
+    /// Wall-clock budget for the whole drape (s).
+    pub max_wall_seconds: f64,
+    /// Static rule: the cloth is at rest when at most `non_static_fraction` of nodes move faster than
+    /// `static_speed` (cm/s) for `static_steps` consecutive steps.
+    pub static_speed: f64,
+    pub non_static_fraction: f64,
+    pub static_steps: usize,
+    /// Velocity clamp (cm/s).
+    pub max_speed: f64,
+    /// Body collision thickness (cm): nodes are kept at least this far outside.
+    pub thickness_cm: f64,
+    /// Cloth self-collision thickness (cm); 0 turns self-collision off.
+    pub self_thickness_cm: f64,
+    /// Conjugate gradients: relative tolerance and iteration cap.
+    pub cg_tolerance: f64,
+    pub cg_max_iterations: usize,
+    pub material: Material,
+    pub thresholds: Thresholds,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            resolution_cm: 1.25,
+            time_step: 1.0 / 30.0,
+            gravity: 980.0,
+            max_sewing_steps: 120,
+            sewing_close_cm: 0.15,
+            sewing_stiffness: 40.0,
+            sewing_force_cap: 0.01,
+            max_steps: 600,
+            min_steps: 20,
+            max_wall_seconds: 120.0,
+            static_speed: 1.8,
+            non_static_fraction: 0.015,
+            static_steps: 10,
+            max_speed: 300.0,
+            thickness_cm: 0.3,
+            self_thickness_cm: 0.25,
+            cg_tolerance: 1e-3,
+            cg_max_iterations: 100,
+            material: Material::default(),
+            thresholds: Thresholds::default(),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{0}")]
+    Json(String),
+    #[error("{field}: {message}")]
+    Invalid { field: String, message: String },
+}
+
+impl SimConfig {
+    /// Parse either our JSON form or a 2021 sim-props file (recognised by its top-level `sim.config`).
+    pub fn from_json_str(text: &str) -> Result<Self, ConfigError> {
+        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| ConfigError::Json(e.to_string()))?;
+        let cfg = if let Some(c) = v.get("sim").and_then(|s| s.get("config")) {
+            Self::from_2021(c)?
+        } else {
+            serde_json::from_value(v).map_err(|e| ConfigError::Json(e.to_string()))?
+        };
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Take what carries over from Qualoth's settings: the static rule (cm per 24 fps frame, L1, per cent
+    /// of nodes), friction, and the intersection thresholds. Material values do not map to our model.
+    fn from_2021(c: &serde_json::Value) -> Result<Self, ConfigError> {
+        let mut cfg = Self::default();
+        let num = |k: &str| c.get(k).and_then(serde_json::Value::as_f64);
+        if let Some(t) = num("static_threshold") {
+            // cm per frame at Maya's default 24 fps, L1 norm ~ sqrt(3) x L2 for a random direction.
+            cfg.static_speed = t * 24.0 / 3f64.sqrt();
+        }
+        if let Some(p) = num("non_static_percent") {
+            cfg.non_static_fraction = p / 100.0;
+        }
+        if let Some(f) = num("body_friction") {
+            cfg.material.friction = f;
+        }
+        if let Some(t) = num("object_intersect_border_threshold") {
+            cfg.thresholds.body_edges_crossing_cm = t;
+        }
+        if let Some(t) = num("self_intersect_hit_threshold") {
+            cfg.thresholds.self_hits = t as usize;
+        }
+        if let Some(s) = num("max_sim_steps") {
+            cfg.max_steps = s as usize;
+        }
+        Ok(cfg)
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = [
+            ("resolution_cm", self.resolution_cm),
+            ("time_step", self.time_step),
+            ("material.density", self.material.density),
+            ("material.stretch", self.material.stretch),
+            ("static_speed", self.static_speed),
+            ("max_speed", self.max_speed),
+            ("cg_tolerance", self.cg_tolerance),
+            ("max_wall_seconds", self.max_wall_seconds),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::Invalid { field: field.into(), message: format!("must be a positive number, found {v}") });
+            }
+        }
+        let non_negative = [
+            ("gravity", self.gravity),
+            ("thickness_cm", self.thickness_cm),
+            ("self_thickness_cm", self.self_thickness_cm),
+            ("material.shear", self.material.shear),
+            ("material.bend", self.material.bend),
+            ("material.air_damping", self.material.air_damping),
+            ("material.stiffness_damping", self.material.stiffness_damping),
+            ("material.friction", self.material.friction),
+            ("material.compression_ratio", self.material.compression_ratio),
+            ("non_static_fraction", self.non_static_fraction),
+        ];
+        for (field, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Invalid { field: field.into(), message: format!("must be a number >= 0, found {v}") });
+            }
+        }
+        if self.cg_max_iterations == 0 {
+            return Err(ConfigError::Invalid { field: "cg_max_iterations".into(), message: "must be at least 1".into() });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,122 @@
+//! The discrete cloth: nodes (3D unknowns), lumped masses, triangles with their flat rest shapes, bending
+//! stencils over interior edges, sewing springs, and the fixed sparsity pattern with precomputed block
+//! indices so that assembly is a scatter without searches.
+
+use crate::bending::BendingStencil;
+use crate::math::Vec2;
+use crate::membrane::TriangleRest;
+use crate::sparse::BlockPattern;
+use gf_mesh::{Garment, WeldMap};
+use std::collections::HashMap;
+
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub n: usize,
+    /// Node of every garment vertex.
+    pub node_of_vertex: Vec<u32>,
+    pub mass: Vec<f64>,
+    pub tris: Vec<[u32; 3]>,
+    pub rest: Vec<TriangleRest>,
+    pub bend: Vec<BendingStencil>,
+    /// Sewing springs between nodes (empty once welded).
+    pub springs: Vec<[u32; 2]>,
+    pub pattern: BlockPattern,
+    pub tri_blocks: Vec<[usize; 9]>,
+    pub bend_blocks: Vec<[usize; 16]>,
+    pub spring_blocks: Vec<[usize; 4]>,
+    pub diag_blocks: Vec<usize>,
+    /// Undirected unique node edges (for checks and self-collision exclusion).
+    pub edges: Vec<[u32; 2]>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("triangle {0} has a degenerate rest shape")]
+    DegenerateTriangle(usize),
+}
+
+impl Model {
+    /// Build over `garment` with vertices merged by `weld`; `springs` are node pairs to sew.
+    pub fn new(g: &Garment, weld: &WeldMap, springs: Vec<[u32; 2]>, density: f64) -> Result<Self, ModelError> {
+        let n = weld.node_count;
+        let map = |v: u32| weld.node_of_vertex[v as usize];
+        let mut tris = Vec::with_capacity(g.triangles.len());
+        let mut rest = Vec::with_capacity(g.triangles.len());
+        let mut mass = vec![0.0; n];
+        for (ti, t) in g.triangles.iter().enumerate() {
+            let uv = t.map(|v| g.uv[v as usize]);
+            let r = TriangleRest::new(uv[0], uv[1], uv[2]).ok_or(ModelError::DegenerateTriangle(ti))?;
+            let nodes = t.map(map);
+            for &nd in &nodes {
+                mass[nd as usize] += density * r.area / 3.0;
+            }
+            tris.push(nodes);
+            rest.push(r);
+        }
+        // Interior edges: (min, max) node pair -> (triangle, local index of the edge's first corner).
+        let mut edge_tris: HashMap<(u32, u32), Vec<(usize, usize)>> = HashMap::new();
+        for (ti, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                edge_tris.entry((a.min(b), a.max(b))).or_default().push((ti, k));
+            }
+        }
+        let mut keys: Vec<(u32, u32)> = edge_tris.keys().copied().collect();
+        keys.sort_unstable();
+        let mut bend = Vec::new();
+        let uv_of = |ti: usize, k: usize| -> Vec2 { g.uv[g.triangles[ti][k] as usize] };
+        for key in &keys {
+            let list = &edge_tris[key];
+            if list.len() != 2 {
+                continue;
+            }
+            let (ta, ka) = list[0];
+            let (tb, _) = list[1];
+            // Triangle A: x0 = corner ka, x1 = corner ka+1, x2 = the third corner.
+            let (a0, a1, a2) = (ka, (ka + 1) % 3, (ka + 2) % 3);
+            let x0 = tris[ta][a0];
+            let x1 = tris[ta][a1];
+            let x2 = tris[ta][a2];
+            // In triangle B find x0, x1 and its third corner.
+            let b0 = (0..3).find(|&k| tris[tb][k] == x0).expect("shared edge");
+            let b1 = (0..3).find(|&k| tris[tb][k] == x1).expect("shared edge");
+            let b2 = 3 - b0 - b1;
+            let x3 = tris[tb][b2];
+            if x2 == x3 {
+                continue;
+            }
+            bend.push(BendingStencil::new(
+                [x0, x1, x2, x3],
+                [uv_of(ta, a0), uv_of(ta, a1), uv_of(ta, a2)],
+                [uv_of(tb, b0), uv_of(tb, b1), uv_of(tb, b2)],
+            ));
+        }
+        let edges: Vec<[u32; 2]> = keys.iter().map(|&(a, b)| [a, b]).collect();
+        let pairs = tris
+            .iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[0], t[2])])
+            .chain(bend.iter().map(|s| (s.nodes[2], s.nodes[3])))
+            .chain(springs.iter().map(|s| (s[0], s[1])));
+        let pattern = BlockPattern::new(n, pairs);
+        let tri_blocks = tris.iter().map(|t| std::array::from_fn(|ij| pattern.index(t[ij / 3], t[ij % 3]))).collect();
+        let bend_blocks =
+            bend.iter().map(|s| std::array::from_fn(|ij| pattern.index(s.nodes[ij / 4], s.nodes[ij % 4]))).collect();
+        let spring_blocks = springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
+        let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
+        Ok(Self {
+            n,
+            node_of_vertex: weld.node_of_vertex.clone(),
+            mass,
+            tris,
+            rest,
+            bend,
+            springs,
+            pattern,
+            tri_blocks,
+            bend_blocks,
+            spring_blocks,
+            diag_blocks,
+            edges,
+        })
+    }
+}

@@ -1,0 +1,160 @@
+//! Invariant scenarios of the solver: free fall at g, rest stays at rest, a cloth settles on a sphere,
+//! stitched panels close and weld, and the result does not depend on the thread count.
+#![cfg(test)]
+
+use crate::collider::{Collider, Floor, NoCollider, Sphere};
+use crate::config::SimConfig;
+use crate::drape::drape;
+use crate::math::Vec3;
+use crate::model::Model;
+use crate::step::{step, MaterialParams, State, StepParams, Workspace};
+use gf_mesh::{assemble, AssemblyOptions, Garment, WeldMap};
+
+/// Square panels of side `size` cm, horizontal (normal +Y) at height `y`, optionally two of them stitched.
+fn sheet(size: f64, y: f64, resolution: f64) -> Garment {
+    let text = format!(
+        r#"{{"pattern": {{"panels": {{"sheet": {{"vertices": [[0, 0], [{size}, 0], [{size}, {size}], [0, {size}]],
+        "edges": [{{"endpoints": [0, 1]}}, {{"endpoints": [1, 2]}}, {{"endpoints": [2, 3]}}, {{"endpoints": [3, 0]}}],
+        "translation": [{t}, {y}, {z}], "rotation": [-90, 0, 0]}}}}, "stitches": []}},
+        "properties": {{"units_in_meter": 100, "normalized_edge_loops": true}}}}"#,
+        t = -size / 2.0,
+        z = size / 2.0
+    );
+    let (spec, _) = gf_pattern::load_spec_str(&text).unwrap();
+    assemble(&spec, &AssemblyOptions { resolution_cm: resolution, ..Default::default() }).unwrap()
+}
+
+fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
+    StepParams {
+        h: cfg.time_step,
+        gravity,
+        material: MaterialParams::from(&cfg.material),
+        thickness: cfg.thickness_cm,
+        max_speed: 1e9,
+        cg_tolerance: 1e-9,
+        cg_max_iterations: 500,
+        spring_stiffness: cfg.sewing_stiffness,
+        spring_force_cap: cfg.sewing_force_cap,
+    }
+}
+
+fn run(g: &Garment, collider: &dyn Collider, cfg: &SimConfig, steps: usize) -> State {
+    let weld = WeldMap::identity(g.uv.len());
+    let m = Model::new(g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+    let mut ws = Workspace::new(&m);
+    let p = params(cfg, cfg.gravity);
+    for _ in 0..steps {
+        step(&m, &mut s, collider, &p, &mut ws);
+    }
+    s
+}
+
+#[test]
+fn a_free_flat_sheet_falls_at_g() {
+    let g = sheet(20.0, 0.0, 2.0);
+    let mut cfg = SimConfig::default();
+    cfg.material.air_damping = 0.0;
+    let steps = 30;
+    let s = run(&g, &NoCollider, &cfg, steps);
+    let t = steps as f64 * cfg.time_step;
+    for (v, (x, x0)) in s.v.iter().zip(s.x.iter().zip(&g.positions)) {
+        assert!((v.y + cfg.gravity * t).abs() < 1e-6 * cfg.gravity * t, "vy {} vs {}", v.y, -cfg.gravity * t);
+        assert!(v.x.abs() < 1e-8 && v.z.abs() < 1e-8);
+        // Backward Euler: x_n = x_0 - g h^2 n (n + 1) / 2.
+        let want = x0.y - cfg.gravity * cfg.time_step * cfg.time_step * (steps * (steps + 1)) as f64 / 2.0;
+        assert!((x.y - want).abs() < 1e-6 * want.abs());
+    }
+}
+
+#[test]
+fn a_sheet_at_rest_on_a_plane_stays_at_rest() {
+    let cfg = SimConfig::default();
+    let g = sheet(30.0, cfg.thickness_cm * 1.01, 2.0);
+    let s = run(&g, &Floor { height: 0.0 }, &cfg, 120);
+    for (x, x0) in s.x.iter().zip(&g.positions) {
+        assert!((*x - *x0).length() < 0.02, "moved {}", (*x - *x0).length());
+    }
+    assert!(s.v.iter().all(|v| v.length() < 0.1));
+}
+
+#[test]
+fn a_square_cloth_settles_on_a_sphere_without_penetrating() {
+    let sphere = Sphere { centre: Vec3::ZERO, radius: 15.0 };
+    let g = sheet(50.0, 16.0, 2.0);
+    let cfg = SimConfig { max_sewing_steps: 0, ..SimConfig::default() };
+    let d = drape(&g, &sphere, &cfg).unwrap();
+    assert!(d.log.reached_static, "{:?}", d.log);
+    assert!(!d.log.non_finite);
+    for x in &d.positions {
+        let dist = x.length() - sphere.radius;
+        assert!(dist > -0.05, "node {dist} cm inside the sphere");
+    }
+    // It drapes: the corners hang well below the top of the sphere.
+    let lowest = d.positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    assert!(lowest < 0.0, "lowest point {lowest}");
+}
+
+#[test]
+fn stitched_pairs_close_and_weld() {
+    // Two vertical panels 6 cm apart, facing each other, stitched along their two vertical edges (a tube).
+    let text = r#"{"pattern": {"panels": {
+        "front": {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
+                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                  "translation": [0, 0, 3], "rotation": [0, 0, 0]},
+        "back":  {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
+                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                  "translation": [0, 0, -3], "rotation": [0, 180, 0]}},
+        "stitches": [[{"panel": "front", "edge": 1}, {"panel": "back", "edge": 3}],
+                     [{"panel": "front", "edge": 3}, {"panel": "back", "edge": 1}]]},
+        "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
+    let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
+    let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+    let cfg = SimConfig { gravity: 0.0, max_steps: 5, min_steps: 0, ..SimConfig::default() };
+    let d = drape(&g, &NoCollider, &cfg).unwrap();
+    assert!(d.log.seam_max_gap_cm < cfg.sewing_close_cm, "{:?}", d.log);
+    assert_eq!(d.log.seam_open_pairs, 0);
+    assert_eq!(d.weld.node_count, g.uv.len() - g.seam_pair_count());
+}
+
+#[test]
+fn same_result_for_one_and_two_threads() {
+    let sphere = Sphere { centre: Vec3::ZERO, radius: 12.0 };
+    let g = sheet(40.0, 13.0, 2.0);
+    let cfg = SimConfig { max_steps: 60, ..SimConfig::default() };
+    let run = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| drape(&g, &sphere, &cfg).unwrap());
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.positions.len(), b.positions.len());
+    for (p, q) in a.positions.iter().zip(&b.positions) {
+        assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits));
+    }
+}
+
+#[test]
+#[ignore]
+fn debug_sphere() {
+    let sphere = Sphere { centre: Vec3::ZERO, radius: 15.0 };
+    let g = sheet(50.0, 16.0, 2.0);
+    let mut cfg = SimConfig::default();
+    let env = |k: &str, d: f64| std::env::var(k).map(|s| s.parse().unwrap()).unwrap_or(d);
+    cfg.material.stiffness_damping = env("BETA", cfg.material.stiffness_damping);
+    cfg.material.air_damping = env("ALPHA", cfg.material.air_damping);
+    cfg.material.bend = env("BEND", cfg.material.bend);
+    let weld = WeldMap::identity(g.uv.len());
+    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+    let mut ws = Workspace::new(&m);
+    let mut p = params(&cfg, cfg.gravity);
+    p.cg_tolerance = std::env::var("CGTOL").map(|s| s.parse().unwrap()).unwrap_or(cfg.cg_tolerance);
+    p.cg_max_iterations = cfg.cg_max_iterations;
+    p.max_speed = cfg.max_speed;
+    for k in 0..600 {
+        let r = step(&m, &mut s, &sphere, &p, &mut ws);
+        if k % 25 == 0 {
+            let moving: Vec<usize> = (0..m.n).filter(|&i| s.v[i].length() > cfg.static_speed).collect();
+            let near = moving.iter().filter(|&&i| s.x[i].length() - 15.0 < 0.6).count();
+            let maxv = s.v.iter().map(|v| v.length()).fold(0.0, f64::max);
+            eprintln!("step {k}: contacts {} cg {} moving {} (near {near}) maxv {maxv:.2} ke {:.4}", r.contacts, r.cg.iterations, moving.len(), r.kinetic);
+        }
+    }
+}
