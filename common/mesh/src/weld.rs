@@ -28,10 +28,14 @@ impl WeldMap {
 
     /// Weld every seam pair of the garment.
     pub fn from_seams(g: &Garment) -> Self {
-        let n = g.uv.len();
+        Self::from_pairs(g.uv.len(), g.seams.iter().flat_map(|s| s.pairs.iter().copied()))
+    }
+
+    /// Weld the given vertex pairs of `n` vertices.
+    pub fn from_pairs(n: usize, pairs: impl IntoIterator<Item = [u32; 2]>) -> Self {
         let mut parent: Vec<u32> = (0..n as u32).collect();
-        for s in &g.seams {
-            for &[a, b] in &s.pairs {
+        {
+            for [a, b] in pairs {
                 let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
                 if ra != rb {
                     // Smaller id as root keeps the result independent of pair order.

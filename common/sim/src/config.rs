@@ -34,7 +34,7 @@ impl Default for Material {
             shear: 6.0,
             compression_ratio: 0.05,
             bend: 0.02,
-            air_damping: 0.5,
+            air_damping: 2.0,
             stiffness_damping: 0.1,
             friction: 0.3,
         }
@@ -87,11 +87,18 @@ pub struct SimConfig {
     pub gravity: f64,
     /// Steps with gravity off while seams are pulled together.
     pub max_sewing_steps: usize,
-    /// Sewing ends when every pair is closer than this (cm); pairs are then welded.
+    /// Sewing ends when every pair is closer than this (cm), or when the largest gap stops shrinking.
     pub sewing_close_cm: f64,
-    /// Sewing spring stiffness (N/m per pair, scaled by node mass) and force cap (kg cm/s^2 per pair).
+    /// Pairs closer than this when sewing ends are welded (snapped to their midpoint); farther ones keep
+    /// their springs during the drape and are welded once they come this close (cm).
+    pub weld_max_gap_cm: f64,
+    /// Sewing spring stiffness and force cap per pair, per 10 mg of the pair's mass (kg/s^2 and kg cm/s^2):
+    /// the cap (0.05 = an acceleration of 5000 cm/s^2 on the seam nodes) pulls panels ~30 cm apart together in
+    /// about a second; the stiffness sets the distance (cap / stiffness) below which the pull softens.
     pub sewing_stiffness: f64,
     pub sewing_force_cap: f64,
+    /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body.
+    pub sewing_damping_factor: f64,
     /// Draping steps budget (after sewing).
     pub max_steps: usize,
     /// A drape that stops before this many draping steps is flagged `fast_finish`.
@@ -99,7 +106,9 @@ pub struct SimConfig {
     /// Wall-clock budget for the whole drape (s).
     pub max_wall_seconds: f64,
     /// Static rule: the cloth is at rest when at most `non_static_fraction` of nodes move faster than
-    /// `static_speed` (cm/s) for `static_steps` consecutive steps.
+    /// `static_speed` (cm/s) for `static_steps` consecutive steps. The speed is GarmentCode's (0.03 cm per
+    /// 1/60 s frame); the fraction is 5 % rather than its 1.5 % because nodes at the edge of body contact
+    /// keep a small stick-slip jitter (2-3 cm/s on about 4 % of nodes) that does not move the garment.
     pub static_speed: f64,
     pub non_static_fraction: f64,
     pub static_steps: usize,
@@ -124,13 +133,15 @@ impl Default for SimConfig {
             gravity: 980.0,
             max_sewing_steps: 120,
             sewing_close_cm: 0.15,
-            sewing_stiffness: 40.0,
-            sewing_force_cap: 0.01,
+            weld_max_gap_cm: 3.0,
+            sewing_stiffness: 0.2,
+            sewing_force_cap: 0.05,
+            sewing_damping_factor: 0.1,
             max_steps: 600,
             min_steps: 20,
             max_wall_seconds: 120.0,
             static_speed: 1.8,
-            non_static_fraction: 0.015,
+            non_static_fraction: 0.05,
             static_steps: 10,
             max_speed: 300.0,
             thickness_cm: 0.3,

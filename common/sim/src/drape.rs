@@ -36,6 +36,8 @@ pub struct DrapeLog {
 pub struct Drape {
     pub weld: WeldMap,
     pub positions: Vec<Vec3>,
+    /// Welded node positions as placed, before sewing (for the slid-off check).
+    pub start_positions: Vec<Vec3>,
     pub log: DrapeLog,
 }
 
@@ -57,8 +59,30 @@ fn finite(x: &[Vec3]) -> bool {
     x.iter().all(|p| p.is_finite())
 }
 
+/// Progress of a running drape, given to the observer after every step (heartbeats, logs, debugging).
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    pub sewing: bool,
+    pub step: usize,
+    /// Sewing: the largest pair gap (cm); draping: the fraction of moving nodes.
+    pub measure: f64,
+    pub cg_iterations: usize,
+    pub contacts: usize,
+    pub kinetic: f64,
+}
+
 /// Sew, weld and drape `garment` around `collider`.
 pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Result<Drape, ModelError> {
+    drape_observed(garment, collider, cfg, &mut |_| {})
+}
+
+/// [`drape`] with an observer called after every step.
+pub fn drape_observed(
+    garment: &Garment,
+    collider: &dyn Collider,
+    cfg: &SimConfig,
+    observer: &mut dyn FnMut(&Progress),
+) -> Result<Drape, ModelError> {
     let start = Instant::now();
     let mut log = DrapeLog::default();
     let pairs: Vec<[u32; 2]> = garment.seams.iter().flat_map(|s| s.pairs.iter().copied()).collect();
@@ -68,8 +92,10 @@ pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Res
     let sew = Model::new(garment, &unwelded, pairs.clone(), cfg.material.density)?;
     let mut state = State { x: garment.positions.clone(), v: vec![Vec3::ZERO; sew.n] };
     let mut ws = Workspace::new(&sew);
-    let p = params(cfg, 0.0);
+    let mut p = params(cfg, 0.0);
+    p.material.stiffness_damping *= cfg.sewing_damping_factor;
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
+    let (mut best_gap, mut best_step) = (f64::INFINITY, 0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
         let r = step(&sew, &mut state, collider, &p, &mut ws);
         log.sewing_steps += 1;
@@ -80,7 +106,16 @@ pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Res
             log.non_finite = true;
             break;
         }
-        if gap(&state.x) < cfg.sewing_close_cm {
+        let g = gap(&state.x);
+        observer(&Progress { sewing: true, step: log.sewing_steps, measure: g, cg_iterations: r.cg.iterations, contacts: r.contacts, kinetic: r.kinetic });
+        if g < cfg.sewing_close_cm {
+            break;
+        }
+        // Stalled: no real progress over the last 20 steps while already weldable.
+        if g < best_gap * 0.97 {
+            best_gap = g;
+            best_step = log.sewing_steps;
+        } else if g < cfg.weld_max_gap_cm && log.sewing_steps - best_step >= 20 {
             break;
         }
         if start.elapsed().as_secs_f64() > cfg.max_wall_seconds {
@@ -88,52 +123,89 @@ pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Res
             break;
         }
     }
-    log.seam_max_gap_cm = gap(&state.x);
-    log.seam_open_pairs = pairs
-        .iter()
-        .filter(|&&[a, b]| (state.x[a as usize] - state.x[b as usize]).length() > cfg.thresholds.seam_gap_cm)
-        .count();
-
-    // Weld: every pair becomes one node at the mean of its vertices.
-    let weld = WeldMap::from_seams(garment);
-    let x = weld.node_positions(&state.x);
-    let v = weld.node_positions(&state.v);
-    if log.non_finite || log.out_of_time {
-        log.wall_seconds = start.elapsed().as_secs_f64();
-        return Ok(Drape { weld, positions: x, log });
-    }
-    let model = Model::new(garment, &weld, Vec::new(), cfg.material.density)?;
-    let mut state = State { x, v };
-    let mut ws = Workspace::new(&model);
+    // Phase B: gravity on. Pairs that closed are welded into shared nodes; the others keep their springs and
+    // are welded as soon as they close (the model is rebuilt then).
+    let n_vertices = garment.uv.len();
+    let mut vx = state.x; // per-vertex positions and velocities carried across rebuilds
+    // Draping starts from rest: the sewing pull's momentum is not physical.
+    let mut vv = vec![Vec3::ZERO; state.v.len()];
+    let close = cfg.weld_max_gap_cm.max(cfg.sewing_close_cm);
+    let mut welded: Vec<bool> = pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
     let p = params(cfg, cfg.gravity);
     let mut calm_steps = 0;
-    while log.steps < cfg.max_steps {
-        let r = step(&model, &mut state, collider, &p, &mut ws);
-        log.steps += 1;
-        log.cg_iterations += r.cg.iterations;
-        log.cg_unconverged_steps += usize::from(!r.cg.converged);
-        log.max_contacts = log.max_contacts.max(r.contacts);
-        log.final_kinetic_energy = r.kinetic;
-        if !finite(&state.x) {
-            log.non_finite = true;
-            break;
+    while !(log.non_finite || log.out_of_time) {
+        let weld = WeldMap::from_pairs(n_vertices, pairs.iter().zip(&welded).filter(|(_, w)| **w).map(|(p, _)| *p));
+        let springs: Vec<[u32; 2]> = pairs
+            .iter()
+            .zip(&welded)
+            .filter(|(_, w)| !**w)
+            .map(|(&[a, b], _)| [weld.node_of_vertex[a as usize], weld.node_of_vertex[b as usize]])
+            .filter(|[a, b]| a != b)
+            .collect();
+        let pending = !springs.is_empty();
+        let model = Model::new(garment, &weld, springs, cfg.material.density)?;
+        let mut state = State { x: weld.node_positions(&vx), v: weld.node_positions(&vv) };
+        let mut ws = Workspace::new(&model);
+        let mut rebuild = false;
+        while log.steps < cfg.max_steps {
+            let r = step(&model, &mut state, collider, &p, &mut ws);
+            log.steps += 1;
+            log.cg_iterations += r.cg.iterations;
+            log.cg_unconverged_steps += usize::from(!r.cg.converged);
+            log.max_contacts = log.max_contacts.max(r.contacts);
+            log.final_kinetic_energy = r.kinetic;
+            if !finite(&state.x) {
+                log.non_finite = true;
+                break;
+            }
+            let moving = state.v.iter().filter(|v| v.length() > cfg.static_speed).count();
+            log.final_moving_fraction = moving as f64 / model.n as f64;
+            observer(&Progress {
+                sewing: false,
+                step: log.steps,
+                measure: log.final_moving_fraction,
+                cg_iterations: r.cg.iterations,
+                contacts: r.contacts,
+                kinetic: r.kinetic,
+            });
+            calm_steps = if log.final_moving_fraction <= cfg.non_static_fraction { calm_steps + 1 } else { 0 };
+            if calm_steps >= cfg.static_steps && log.steps >= cfg.min_steps {
+                log.reached_static = true;
+                break;
+            }
+            if start.elapsed().as_secs_f64() > cfg.max_wall_seconds {
+                log.out_of_time = true;
+                break;
+            }
+            if pending && log.steps % 5 == 0 {
+                let newly: Vec<usize> = (0..pairs.len())
+                    .filter(|&k| {
+                        let [a, b] = pairs[k];
+                        let (na, nb) = (weld.node_of_vertex[a as usize], weld.node_of_vertex[b as usize]);
+                        !welded[k] && (state.x[na as usize] - state.x[nb as usize]).length() < close
+                    })
+                    .collect();
+                if !newly.is_empty() {
+                    newly.iter().for_each(|&k| welded[k] = true);
+                    rebuild = true;
+                    break;
+                }
+            }
         }
-        let moving = state.v.iter().filter(|v| v.length() > cfg.static_speed).count();
-        log.final_moving_fraction = moving as f64 / model.n as f64;
-        if log.final_moving_fraction <= cfg.non_static_fraction {
-            calm_steps += 1;
-        } else {
-            calm_steps = 0;
-        }
-        if calm_steps >= cfg.static_steps && log.steps >= cfg.min_steps {
-            log.reached_static = true;
-            break;
-        }
-        if start.elapsed().as_secs_f64() > cfg.max_wall_seconds {
-            log.out_of_time = true;
+        vx = (0..n_vertices).map(|v| state.x[weld.node_of_vertex[v] as usize]).collect();
+        vv = (0..n_vertices).map(|v| state.v[weld.node_of_vertex[v] as usize]).collect();
+        if !rebuild || log.steps >= cfg.max_steps {
             break;
         }
     }
+    log.seam_max_gap_cm = gap(&vx);
+    log.seam_open_pairs = pairs
+        .iter()
+        .filter(|&&[a, b]| (vx[a as usize] - vx[b as usize]).length() > cfg.thresholds.seam_gap_cm)
+        .count();
+    let weld = WeldMap::from_seams(garment);
+    let start_positions = weld.node_positions(&garment.positions);
+    let positions = weld.node_positions(&vx);
     log.wall_seconds = start.elapsed().as_secs_f64();
-    Ok(Drape { weld, positions: state.x, log })
+    Ok(Drape { weld, positions, start_positions, log })
 }

@@ -19,3 +19,5 @@ pub mod model;
 pub mod step;
 pub mod drape;
 mod scenario_tests;
+pub mod body_collider;
+pub mod quality;

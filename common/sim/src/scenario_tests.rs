@@ -129,32 +129,3 @@ fn same_result_for_one_and_two_threads() {
         assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits));
     }
 }
-
-#[test]
-#[ignore]
-fn debug_sphere() {
-    let sphere = Sphere { centre: Vec3::ZERO, radius: 15.0 };
-    let g = sheet(50.0, 16.0, 2.0);
-    let mut cfg = SimConfig::default();
-    let env = |k: &str, d: f64| std::env::var(k).map(|s| s.parse().unwrap()).unwrap_or(d);
-    cfg.material.stiffness_damping = env("BETA", cfg.material.stiffness_damping);
-    cfg.material.air_damping = env("ALPHA", cfg.material.air_damping);
-    cfg.material.bend = env("BEND", cfg.material.bend);
-    let weld = WeldMap::identity(g.uv.len());
-    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
-    let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
-    let mut ws = Workspace::new(&m);
-    let mut p = params(&cfg, cfg.gravity);
-    p.cg_tolerance = std::env::var("CGTOL").map(|s| s.parse().unwrap()).unwrap_or(cfg.cg_tolerance);
-    p.cg_max_iterations = cfg.cg_max_iterations;
-    p.max_speed = cfg.max_speed;
-    for k in 0..600 {
-        let r = step(&m, &mut s, &sphere, &p, &mut ws);
-        if k % 25 == 0 {
-            let moving: Vec<usize> = (0..m.n).filter(|&i| s.v[i].length() > cfg.static_speed).collect();
-            let near = moving.iter().filter(|&&i| s.x[i].length() - 15.0 < 0.6).count();
-            let maxv = s.v.iter().map(|v| v.length()).fold(0.0, f64::max);
-            eprintln!("step {k}: contacts {} cg {} moving {} (near {near}) maxv {maxv:.2} ke {:.4}", r.contacts, r.cg.iterations, moving.len(), r.kinetic);
-        }
-    }
-}

@@ -151,10 +151,12 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         ws.a.blocks[idx[3]] += hh;
     }
     // Contacts: nodes within the thickness are constrained to move outward at least fast enough to leave it.
-    let push_cap = 0.25 * p.max_speed;
+    let push_cap = 0.05 * p.max_speed;
     let gravity_dv = Vec3::new(0.0, -p.gravity * h, 0.0);
     let released = std::mem::take(&mut ws.released);
-    let contacts: Vec<Option<(Vec3, f64)>> = (0..n)
+    // (normal, prescribed normal velocity change, normal velocity change the body supplies against the
+    // approach and gravity: the friction budget).
+    let contacts: Vec<Option<(Vec3, f64, f64)>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let (x, v) = (state.x[i], state.v[i]);
@@ -170,8 +172,9 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
                 return None;
             }
-            let target = ((p.thickness - pr.distance) / h).min(push_cap).max(0.0);
-            (vn_pred < target).then_some((pr.normal, target - v.dot(pr.normal)))
+            // Leave the band gently: a tenth of the depth per step, so contacts never bounce.
+            let target = (0.1 * (p.thickness - pr.distance) / h).min(push_cap).max(0.0);
+            (vn_pred < target).then_some((pr.normal, target - v.dot(pr.normal), target - vn_pred))
         })
         .collect();
     let mut released = released;
@@ -179,7 +182,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     let mut dv = std::mem::take(&mut ws.dv);
     let mut n_contacts = 0;
     for i in 0..n {
-        if let Some((nrm, dvn)) = contacts[i] {
+        if let Some((nrm, dvn, _)) = contacts[i] {
             filter.s[i] = Mat3::IDENTITY - outer(nrm, nrm);
             dv[i] = filter.s[i] * dv[i] + nrm * dvn;
             n_contacts += 1;
@@ -195,16 +198,16 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     for i in 0..n {
         let mut v = state.v[i] + dv[i];
         released[i] = false;
-        if let Some((nrm, _)) = contacts[i] {
-            let lambda = nrm.dot(adv[i] - b[i]);
-            // A constraint that pulls the node toward the body is let go next step (no adhesion).
-            released[i] = lambda < 0.0;
-            let lambda = lambda.max(0.0);
+        if let Some((nrm, _, budget)) = contacts[i] {
+            // A constraint that pulls the node toward the body (negative impulse) is let go next step.
+            released[i] = nrm.dot(adv[i] - b[i]) < 0.0;
+            // Coulomb friction at the velocity level (Bridson et al. 2002): the tangential velocity drops by
+            // at most mu times the normal velocity change the body supplied.
             let vn = nrm * v.dot(nrm);
             let vt = v - vn;
             let st = vt.length();
             if st > 0.0 {
-                let keep = (1.0 - mat.friction * lambda / (m.mass[i] * st)).max(0.0);
+                let keep = (1.0 - mat.friction * budget.max(0.0) / st).max(0.0);
                 v = vn + vt * keep;
             }
         }

@@ -1,0 +1,35 @@
+//! The body as a collider: signed distance from a BVH with angle-weighted pseudonormals (gf-geom), valid
+//! for a watertight, outward-oriented mesh such as our default body or SMPL.
+
+use crate::collider::{Collider, Proximity};
+use crate::math::Vec3;
+use gf_geom::{Bvh, MeshSdf};
+
+#[derive(Debug)]
+pub struct MeshCollider {
+    sdf: MeshSdf,
+}
+
+impl MeshCollider {
+    /// From body positions (cm) and outward-oriented triangles.
+    pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Self, gf_geom::GeomError> {
+        let bvh = Bvh::from_slices(positions, triangles)?;
+        Ok(Self { sdf: MeshSdf::new_lenient(bvh) })
+    }
+
+    pub fn sdf(&self) -> &MeshSdf {
+        &self.sdf
+    }
+
+    pub fn bvh(&self) -> &Bvh {
+        self.sdf.bvh()
+    }
+}
+
+impl Collider for MeshCollider {
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        let s = self.sdf.signed_distance(p, max_distance)?;
+        let normal = if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
+        Some(Proximity { distance: s.distance, normal })
+    }
+}

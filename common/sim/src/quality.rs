@@ -1,0 +1,95 @@
+//! Quality checks of a finished drape (SPEC B.7.6 semantics, thresholds from the sim config): each failure
+//! is a named flag with the value that tripped it, recorded as data.
+
+use crate::body_collider::MeshCollider;
+use crate::config::SimConfig;
+use crate::drape::Drape;
+use crate::math::Vec3;
+use gf_geom::{edges_crossing_mesh, self_intersection_hits, Bvh};
+use gf_mesh::Garment;
+use serde::Serialize;
+
+/// One failed check: its 2021 (or our) list name, the measured value and the threshold it exceeded.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Failure {
+    pub reason: &'static str,
+    pub measure: &'static str,
+    pub value: f64,
+    pub threshold: f64,
+}
+
+/// Every measurement, pass or fail.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Measures {
+    pub body_edges_crossing_length_cm: f64,
+    pub cloth_edges_crossing_body: usize,
+    pub deep_node_fraction: f64,
+    pub deepest_cm: f64,
+    pub self_hits: usize,
+    pub slid_fraction: f64,
+}
+
+/// Triangles of the welded cloth (node ids).
+pub fn welded_triangles(g: &Garment, d: &Drape) -> Vec<[u32; 3]> {
+    g.triangles.iter().map(|t| t.map(|v| d.weld.node_of_vertex[v as usize])).collect()
+}
+
+/// Measure and judge a drape.
+pub fn check(g: &Garment, d: &Drape, body: &MeshCollider, body_positions: &[Vec3], body_edges: &[[u32; 2]], cfg: &SimConfig) -> (Measures, Vec<Failure>) {
+    let th = &cfg.thresholds;
+    let mut fails = Vec::new();
+    let mut fail = |reason, measure, value: f64, threshold: f64| fails.push(Failure { reason, measure, value, threshold });
+    let mut m = Measures::default();
+    if d.log.non_finite || !d.positions.iter().all(|p| p.is_finite()) {
+        fail("non_finite", "non_finite_positions", 1.0, 0.0);
+        return (m, fails);
+    }
+    if !d.log.reached_static {
+        fail("static_equilibrium", "moving_node_fraction", d.log.final_moving_fraction, cfg.non_static_fraction);
+    }
+    if d.log.reached_static && d.log.steps < cfg.min_steps {
+        fail("fast_finish", "steps", d.log.steps as f64, cfg.min_steps as f64);
+    }
+    if d.log.seam_open_pairs > 0 {
+        fail("seam_open", "seam_max_gap_cm", d.log.seam_max_gap_cm, th.seam_gap_cm);
+    }
+    let tris = welded_triangles(g, d);
+    let cloth_edges = gf_geom::unique_edges(&tris);
+    if let Ok(cloth) = Bvh::from_slices(&d.positions, &tris) {
+        if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, body_edges) {
+            m.body_edges_crossing_length_cm = c.total_length;
+        }
+        if let Ok(s) = self_intersection_hits(&cloth, &cloth_edges) {
+            m.self_hits = s.hits;
+        }
+    }
+    if let Ok(c) = edges_crossing_mesh(body.bvh(), &d.positions, &cloth_edges) {
+        m.cloth_edges_crossing_body = c.edges.len();
+    }
+    let depths: Vec<f64> = d
+        .positions
+        .iter()
+        .map(|p| body.sdf().signed_distance(*p, th.deep_cm * 4.0).map_or(f64::INFINITY, |s| s.distance))
+        .collect();
+    let deep = depths.iter().filter(|&&x| x < -th.deep_cm).count();
+    m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;
+    m.deepest_cm = (-depths.iter().copied().fold(f64::INFINITY, f64::min)).max(0.0);
+    if m.body_edges_crossing_length_cm > th.body_edges_crossing_cm {
+        fail("intersect_colliders", "body_edges_crossing_length_cm", m.body_edges_crossing_length_cm, th.body_edges_crossing_cm);
+    } else if m.cloth_edges_crossing_body > th.cloth_edges_crossing {
+        fail("intersect_colliders", "cloth_edges_crossing_body", m.cloth_edges_crossing_body as f64, th.cloth_edges_crossing as f64);
+    } else if m.deep_node_fraction > th.deep_node_fraction {
+        fail("intersect_colliders", "deep_node_fraction", m.deep_node_fraction, th.deep_node_fraction);
+    }
+    if m.self_hits > th.self_hits {
+        fail("intersect_self", "self_hits", m.self_hits as f64, th.self_hits as f64);
+    }
+    // Slid off: nodes that ended far below the lowest point of the garment as placed.
+    let start_low = d.start_positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    let slid = d.positions.iter().filter(|p| p.y < start_low - th.slid_drop_cm).count();
+    m.slid_fraction = slid as f64 / d.positions.len().max(1) as f64;
+    if m.slid_fraction > th.slid_fraction {
+        fail("slid_off", "slid_fraction", m.slid_fraction, th.slid_fraction);
+    }
+    (m, fails)
+}

@@ -1,0 +1,108 @@
+//! `garmentfarm drape`: sew and drape one spec on a body; outputs `<name>_sim.obj` (welded, normals, pattern
+//! coordinates as `vt`), `<name>_sim_segmentation.txt` and `<name>_sim_stats.json` with the outcome and every
+//! failure reason with its measured value. A failed drape is a result (exit 0), not an error.
+
+use super::assemble::{assemble_spec, load_spec, output_dir};
+use super::body::{self, Body};
+use crate::cli::DrapeArgs;
+use crate::dataset::atomic::write_atomic;
+use crate::CommandError;
+use gf_mesh::obj::{garment_obj, segmentation_text, vertex_normals};
+use gf_mesh::AssemblyOptions;
+use gf_pattern::intersect::first_self_intersecting_panel;
+use gf_sim::body_collider::MeshCollider;
+use gf_sim::config::SimConfig;
+use gf_sim::quality::{check, Failure};
+use serde_json::json;
+use std::path::Path;
+
+/// Read a sim config (ours or 2021 sim-props); none = defaults.
+pub fn load_config(path: Option<&Path>) -> Result<SimConfig, CommandError> {
+    match path {
+        None => Ok(SimConfig::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| CommandError::input(format!("{}: {e}", p.display())))?;
+            SimConfig::from_json_str(&text).map_err(|e| CommandError::input(format!("{}: {e}", p.display())))
+        }
+    }
+}
+
+/// What a drape produced, for the caller (CLI, farm worker, bench).
+#[derive(Debug, Clone)]
+pub struct DrapeSummary {
+    pub name: String,
+    pub failures: Vec<Failure>,
+    pub nodes: usize,
+    pub steps: usize,
+    pub sewing_steps: usize,
+    pub wall_seconds: f64,
+    pub stats: serde_json::Value,
+}
+
+/// Drape `spec_path` on `body` into `out_dir` (the library entry point behind the command).
+pub fn drape_file(spec_path: &Path, body: &Body, cfg: &SimConfig, flip_seams: &[usize], out_dir: &Path) -> Result<DrapeSummary, CommandError> {
+    let (name, spec) = load_spec(spec_path)?;
+    output_dir(out_dir)?;
+    let out = |suffix: &str| out_dir.join(format!("{name}_{suffix}"));
+    let start = std::time::Instant::now();
+    let finish = |failures: Vec<Failure>, stats: serde_json::Value, nodes, steps, sewing_steps| -> Result<DrapeSummary, CommandError> {
+        let text = crate::dataset::properties::to_text(&stats);
+        write_atomic(&out("sim_stats.json"), text.as_bytes(), false)?;
+        Ok(DrapeSummary { name: name.clone(), failures, nodes, steps, sewing_steps, wall_seconds: start.elapsed().as_secs_f64(), stats })
+    };
+    // SPEC B.7.4: a pattern that intersects itself is not simulated.
+    if let Some(p) = first_self_intersecting_panel(&spec, gf_pattern::IntersectionTest::Curve) {
+        let f = Failure { reason: "pattern_loading", measure: "self_intersecting_panel", value: p.0 as f64, threshold: 0.0 };
+        let stats = json!({"name": name, "outcome": "failed", "fails": ["pattern_loading"], "failures": [&f],
+            "panel": spec.panel(p).name});
+        return finish(vec![f], stats, 0, 0, 0);
+    }
+    let opts = AssemblyOptions { resolution_cm: cfg.resolution_cm, head_to_head_stitches: flip_seams.to_vec() };
+    let g = assemble_spec(spec_path, &spec, &opts)?;
+    let collider = MeshCollider::new(&body.positions, &body.triangles)
+        .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
+    let mut observe = |p: &gf_sim::drape::Progress| {
+        tracing::debug!(sewing = p.sewing, step = p.step, measure = p.measure, cg = p.cg_iterations, contacts = p.contacts, "drape step");
+    };
+    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| CommandError::input(format!("{}: {e}", spec_path.display())))?;
+    let body_edges = gf_geom::unique_edges(&body.triangles);
+    let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
+    let normals = vertex_normals(&g, &d.weld, &d.positions);
+    write_atomic(&out("sim.obj"), garment_obj(&g, &d.weld, &d.positions, Some(&normals)).as_bytes(), false)?;
+    write_atomic(&out("sim_segmentation.txt"), segmentation_text(&d.weld.node_labels(&g)).as_bytes(), false)?;
+    let reasons: Vec<&str> = failures.iter().map(|f| f.reason).collect();
+    let l = &d.log;
+    let stats = json!({
+        "name": name,
+        "body": body.name,
+        "outcome": if failures.is_empty() { "ok" } else { "failed" },
+        "fails": reasons,
+        "failures": failures,
+        "measures": measures,
+        "vertices": d.weld.node_count,
+        "triangles": g.triangles.len(),
+        "steps": l.steps,
+        "sewing_steps": l.sewing_steps,
+        "reached_static": l.reached_static,
+        "final_kinetic_energy": l.final_kinetic_energy,
+        "final_moving_fraction": l.final_moving_fraction,
+        "seam_max_gap_cm": l.seam_max_gap_cm,
+        "cg_iterations": l.cg_iterations,
+        "cg_unconverged_steps": l.cg_unconverged_steps,
+        "wall_time_s": l.wall_seconds,
+    });
+    finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps)
+}
+
+pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {
+    let cfg = load_config(args.sim.as_deref())?;
+    let body = body::load(args.body.as_deref())?;
+    let s = drape_file(&args.spec, &body, &cfg, &args.flip_seams, &args.output)?;
+    let verdict = if s.failures.is_empty() {
+        "ok".to_owned()
+    } else {
+        s.failures.iter().map(|f| format!("{} ({} = {:.4} > {})", f.reason, f.measure, f.value, f.threshold)).collect::<Vec<_>>().join(", ")
+    };
+    println!("{}: {} nodes, {} sewing + {} drape steps, {:.2} s: {verdict}", s.name, s.nodes, s.sewing_steps, s.steps, s.wall_seconds);
+    Ok(())
+}
