@@ -5,6 +5,9 @@ use crate::collider::{Collider, Proximity};
 use crate::math::Vec3;
 use gf_geom::{Bvh, MeshSdf};
 
+/// Depth (cm) to which penetrating nodes are searched: deeper than any sewing or drape push-through.
+const DEEP_SEARCH_CM: f64 = 8.0;
+
 #[derive(Debug)]
 pub struct MeshCollider {
     sdf: MeshSdf,
@@ -28,7 +31,11 @@ impl MeshCollider {
 
 impl Collider for MeshCollider {
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
-        let s = self.sdf.signed_distance(p, max_distance)?;
+        // Search deeper than asked so that nodes far inside the body are always found (and pushed out).
+        let s = self.sdf.signed_distance(p, max_distance.max(DEEP_SEARCH_CM))?;
+        if s.distance >= max_distance {
+            return None;
+        }
         let normal = if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
         Some(Proximity { distance: s.distance, normal })
     }

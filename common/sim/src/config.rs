@@ -99,6 +99,8 @@ pub struct SimConfig {
     pub sewing_force_cap: f64,
     /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body.
     pub sewing_damping_factor: f64,
+    /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
+    pub sewing_max_speed: f64,
     /// Draping steps budget (after sewing).
     pub max_steps: usize,
     /// A drape that stops before this many draping steps is flagged `fast_finish`.
@@ -137,6 +139,7 @@ impl Default for SimConfig {
             sewing_stiffness: 0.2,
             sewing_force_cap: 0.05,
             sewing_damping_factor: 0.1,
+            sewing_max_speed: 40.0,
             max_steps: 600,
             min_steps: 20,
             max_wall_seconds: 120.0,

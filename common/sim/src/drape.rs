@@ -94,6 +94,7 @@ pub fn drape_observed(
     let mut ws = Workspace::new(&sew);
     let mut p = params(cfg, 0.0);
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
+    p.max_speed = cfg.sewing_max_speed;
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
     let (mut best_gap, mut best_step) = (f64::INFINITY, 0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {

@@ -69,7 +69,7 @@ pub fn check(g: &Garment, d: &Drape, body: &MeshCollider, body_positions: &[Vec3
     let depths: Vec<f64> = d
         .positions
         .iter()
-        .map(|p| body.sdf().signed_distance(*p, th.deep_cm * 4.0).map_or(f64::INFINITY, |s| s.distance))
+        .map(|p| body.sdf().signed_distance(*p, th.deep_cm.max(10.0)).map_or(f64::INFINITY, |s| s.distance))
         .collect();
     let deep = depths.iter().filter(|&&x| x < -th.deep_cm).count();
     m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;

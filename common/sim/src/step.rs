@@ -219,6 +219,25 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         state.x[i] += v * h;
         kinetic += 0.5 * m.mass[i] * v.length_squared();
     }
+    // Safety net: a node that still ended inside the body (pulled in by the cloth faster than the contact
+    // prediction saw) is projected back to half the thickness outside, and its inward velocity removed.
+    let fixes: Vec<Option<(Vec3, Vec3)>> = state
+        .x
+        .par_iter()
+        .map(|x| {
+            let pr = collider.proximity(*x, 0.5 * p.thickness)?;
+            (pr.distance < 0.0).then(|| (*x + pr.normal * (0.5 * p.thickness - pr.distance), pr.normal))
+        })
+        .collect();
+    for (i, f) in fixes.into_iter().enumerate() {
+        if let Some((x, nrm)) = f {
+            state.x[i] = x;
+            let vn = state.v[i].dot(nrm);
+            if vn < 0.0 {
+                state.v[i] -= nrm * vn;
+            }
+        }
+    }
     ws.dv = dv;
     ws.released = released;
     StepReport { cg, contacts: n_contacts, energy, kinetic }
