@@ -28,9 +28,91 @@ pub enum Command {
     Apply(ApplyArgs),
     /// Sample a dataset of designs from one or more templates (2021 layout: specs, SVG and PNG pictures).
     Sample(SampleArgs),
+    /// Write our default body (or one built from the given measurements) as an OBJ in cm.
+    Body(BodyArgs),
+    /// Mesh a spec's panels, place them in 3D and pair the seams (no simulation).
+    Assemble(AssembleArgs),
+    /// Sew and drape a spec on a body with the CPU cloth solver; failures are flagged in the stats file.
+    Drape(DrapeArgs),
+    /// Scan imitation (SPEC B.10): remove the garment faces an outside 3D scanner cannot see.
+    Scan(ScanArgs),
+    /// Front and back pictures of a garment on its body (PNG), optionally coloured by segmentation.
+    Render(RenderArgs),
     /// Measure throughput (designs per minute and more).
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Make a whole dataset on this machine: an embedded coordinator and local workers. Re-run to resume.
+    Run(crate::cli_farm::RunArgs),
+    /// Serve a farm run to pull workers (gRPC): the run's source of truth.
+    Coordinator(crate::cli_farm::CoordinatorArgs),
+    /// Pull tasks from a coordinator and run them.
+    Worker(crate::cli_farm::WorkerArgs),
+    /// Progress of a farm run: per stage done / leased / failed / dead, throughput, ETA.
+    Status(crate::cli_farm::StatusArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BodyArgs {
+    /// Output OBJ file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub measurements: BodyMeasurementArgs,
+}
+
+/// Body measurements in cm; any not given keep the default body's value.
+#[derive(Debug, Args, Clone, Default)]
+pub struct BodyMeasurementArgs {
+    #[arg(long)]
+    pub height: Option<f64>,
+    #[arg(long)]
+    pub bust: Option<f64>,
+    #[arg(long)]
+    pub waist: Option<f64>,
+    #[arg(long)]
+    pub hips: Option<f64>,
+    #[arg(long)]
+    pub shoulder_width: Option<f64>,
+    #[arg(long)]
+    pub arm_length: Option<f64>,
+    #[arg(long)]
+    pub inseam: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct AssembleArgs {
+    /// Spec (or template) JSON.
+    pub spec: PathBuf,
+    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Target mesh edge length (cm).
+    #[arg(long, default_value_t = gf_mesh::DEFAULT_RESOLUTION_CM)]
+    pub resolution: f64,
+    /// Pair this stitch head-to-head instead of head-to-tail (repeatable; index into pattern.stitches).
+    #[arg(long = "flip-seam")]
+    pub flip_seams: Vec<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct DrapeArgs {
+    /// Spec (or template) JSON.
+    pub spec: PathBuf,
+    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Simulation settings: our JSON (see ARCHITECTURE.md) or a 2021 sim-props file.
+    #[arg(long)]
+    pub sim: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Pair this stitch head-to-head instead of head-to-tail (repeatable).
+    #[arg(long = "flip-seam")]
+    pub flip_seams: Vec<usize>,
 }
 
 #[derive(Debug, Clone, Copy, Default, ValueEnum)]
@@ -97,6 +179,39 @@ pub struct SampleArgs {
 pub enum BenchCommand {
     /// Designs per minute per template, in memory and with spec + SVG + PNG written, 1 thread and all threads.
     Sample(BenchSampleArgs),
+    /// Meshing (flatten + triangulate + place + pair) time per template.
+    Mesh(BenchTemplatesArgs),
+    /// Drape per template: vertices, steps, ms per step, wall time, outcome; 1 and 2 threads, two resolutions.
+    Drape(BenchDrapeArgs),
+    /// Farm dispatch: lease + complete per second and latency with N clients on loopback (durable).
+    Dispatch(crate::cli_farm::BenchDispatchArgs),
+    /// Farm crash stress: kill the coordinator at random moments, check nothing is lost or doubled.
+    Crash(crate::cli_farm::BenchCrashArgs),
+    /// Scan imitation: seconds per garment (synthetic 10k / 40k faces and any OBJs given), 1 and 2 threads.
+    Scan(BenchStageArgs),
+    /// Front + back renders: seconds per garment (synthetic 10k / 40k faces and any OBJs given), 1 and 2 threads.
+    Render(BenchStageArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchTemplatesArgs {
+    /// Templates (default: ../shared/reference/templates if present, else the built-in ones).
+    pub templates: Vec<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchDrapeArgs {
+    /// Templates (default: ../shared/reference/templates if present, else the built-in ones).
+    pub templates: Vec<PathBuf>,
+    /// Body OBJ (default: ../shared/reference/bodies/f_smpl_template.obj if present, else our body).
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Mesh resolutions to measure (cm).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![gf_mesh::DEFAULT_RESOLUTION_CM, 2.0])]
+    pub resolutions: Vec<f64>,
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2])]
+    pub threads: Vec<usize>,
 }
 
 #[derive(Debug, Args)]
@@ -109,4 +224,65 @@ pub struct BenchSampleArgs {
     /// Designs per measurement when files are written.
     #[arg(long, default_value_t = 500)]
     pub file_count: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct ScanArgs {
+    /// Draped garment OBJ (`<name>_sim.obj`; the output name drops the `_sim`).
+    pub mesh: PathBuf,
+    /// Its segmentation: one label per OBJ vertex (`<name>_sim_segmentation.txt`).
+    #[arg(long)]
+    pub segmentation: PathBuf,
+    /// Body OBJ the garment was draped on (any units by the 2021 rule); default: our built-in body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Rays shot from each face centre.
+    #[arg(long, default_value_t = gf_scan::DEFAULT_RAYS)]
+    pub rays: u32,
+    /// Rays that must reach the camera box for a face to be kept.
+    #[arg(long, default_value_t = gf_scan::DEFAULT_VISIBLE)]
+    pub visible: u32,
+    /// Seed of the ray directions (the sample seed); default: derived from the garment name.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Garment OBJ (`<name>_sim.obj` gives `<name>_camera_front.png` and `<name>_camera_back.png`).
+    pub mesh: PathBuf,
+    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Colour the garment by these labels (one per OBJ vertex), with the 2021 viewer's palette.
+    #[arg(long)]
+    pub segmentation: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Width and height of the pictures in pixels.
+    #[arg(long, default_value_t = gf_render::DEFAULT_SIZE)]
+    pub size: u32,
+    /// Garment colour: `R,G,B` in 0..1 (linear, as the 2021 `garment_color`) or `#RRGGBB` (sRGB); default
+    /// 0.8,0.2,0.2.
+    #[arg(long, visible_alias = "garment-colour", value_parser = crate::commands::render::parse_colour)]
+    pub garment_color: Option<gf_render::Rgb>,
+    /// Samples per pixel along each axis (anti-aliasing).
+    #[arg(long, default_value_t = gf_render::DEFAULT_SUPERSAMPLE)]
+    pub supersample: u32,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchStageArgs {
+    /// Draped garment OBJs to measure besides the synthetic ones.
+    pub meshes: Vec<PathBuf>,
+    /// Body OBJ; default: our built-in body.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Runs per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
 }

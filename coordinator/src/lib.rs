@@ -5,9 +5,11 @@
 //! file) and writes files atomically.
 
 pub mod cli;
+pub mod cli_farm;
 pub mod commands;
 pub mod dataset;
 pub mod error;
+pub mod farm;
 
 pub use error::CommandError;
 
@@ -89,7 +91,39 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
                 r.failures.len()
             );
         }
+        Command::Body(args) => crate::commands::body::run(&args)?,
+        Command::Assemble(args) => crate::commands::assemble::run(&args)?,
+        Command::Drape(args) => crate::commands::drape::run(&args)?,
+        Command::Scan(args) => crate::commands::scan::run(&args)?,
+        Command::Render(args) => crate::commands::render::run(&args)?,
         Command::Bench(BenchCommand::Sample(args)) => crate::commands::bench::sample(&args)?,
+        Command::Bench(BenchCommand::Mesh(args)) => crate::commands::bench::mesh(&args)?,
+        Command::Bench(BenchCommand::Drape(args)) => crate::commands::bench::drape(&args)?,
+        Command::Bench(BenchCommand::Dispatch(args)) => crate::commands::bench_farm::dispatch(&args)?,
+        Command::Bench(BenchCommand::Crash(args)) => crate::commands::bench_farm::crash(&args)?,
+        Command::Bench(BenchCommand::Scan(args)) => crate::commands::bench_stages::scan(&args)?,
+        Command::Bench(BenchCommand::Render(args)) => crate::commands::bench_stages::render(&args)?,
+        Command::Run(args) => {
+            let r = crate::commands::run::run(&args)?;
+            println!(
+                "dataset {} complete: {} garments, {} tasks done, {} dead letters, {} skipped, in {:.1} s",
+                args.output.display(),
+                r.garments,
+                r.tasks_done,
+                r.dead,
+                r.skipped,
+                r.seconds
+            );
+        }
+        Command::Coordinator(args) => crate::commands::coordinator::run(&args)?,
+        Command::Worker(args) => {
+            let r = crate::commands::worker::run(&args)?;
+            println!(
+                "worker done: {} tasks completed, {} failed, {} given back or lost",
+                r.completed, r.failed, r.dropped
+            );
+        }
+        Command::Status(args) => crate::commands::status::run(&args)?,
     }
     Ok(())
 }

@@ -52,7 +52,12 @@ fn check(name: &str, spec: &Spec) -> usize {
     for s in &g.seams {
         let st = &spec.stitches[s.stitch];
         let [a, b] = st.0;
-        assert_eq!(g.edge_vertices[a.panel.0][a.edge].len(), g.edge_vertices[b.panel.0][b.edge].len(), "{name}: stitch {}", s.stitch);
+        assert_eq!(
+            g.edge_vertices[a.panel.0][a.edge].len(),
+            g.edge_vertices[b.panel.0][b.edge].len(),
+            "{name}: stitch {}",
+            s.stitch
+        );
     }
     let corners = outline_corner_angles(spec);
     for (pi, panel) in spec.panels.iter().enumerate() {
@@ -61,7 +66,12 @@ fn check(name: &str, spec: &Spec) -> usize {
         assert!(min_area > 1e-6, "{name}/{}: degenerate triangle (area {min_area})", panel.name);
         assert!(((area - exact) / exact).abs() < 0.005, "{name}/{}: mesh area {area} vs exact {exact}", panel.name);
         let floor = MIN_ANGLE_DEG.min(corners[pi] / 2.0);
-        assert!(min_angle >= floor, "{name}/{}: min angle {min_angle:.1} deg (outline corner {:.1})", panel.name, corners[pi]);
+        assert!(
+            min_angle >= floor,
+            "{name}/{}: min angle {min_angle:.1} deg (outline corner {:.1})",
+            panel.name,
+            corners[pi]
+        );
         panel_is_disk(&g, pi).unwrap_or_else(|e| panic!("{name}/{}: {e}", panel.name));
     }
     g.uv.len()
@@ -82,7 +92,8 @@ fn every_template_assembles_at_defaults_and_sampled() {
 #[test]
 fn reference_placements_match_spec_b13() {
     let bbox_y = |name: &str| {
-        let (spec, _) = gf_pattern::load_spec_file(&reference().join("templates").join(format!("{name}.json"))).unwrap();
+        let (spec, _) =
+            gf_pattern::load_spec_file(&reference().join("templates").join(format!("{name}.json"))).unwrap();
         let g = assemble(&spec, &AssemblyOptions::default()).unwrap();
         g.positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)))
     };
@@ -110,7 +121,9 @@ fn seams_pair_head_to_tail_and_labels_follow() {
         let vb = &g.edge_vertices[b.panel.0][b.edge];
         assert_eq!(s.pairs[0], [va[0], *vb.last().unwrap()], "start of A meets end of B");
         // In 3D, paired vertices of a side seam of this skirt start close together.
-        let d: f64 = s.pairs.iter().map(|p| (g.positions[p[0] as usize] - g.positions[p[1] as usize]).length()).sum::<f64>() / s.pairs.len() as f64;
+        let d: f64 =
+            s.pairs.iter().map(|p| (g.positions[p[0] as usize] - g.positions[p[1] as usize]).length()).sum::<f64>()
+                / s.pairs.len() as f64;
         assert!(d < 60.0, "stitch {}: mean pair distance {d}", s.stitch);
         for p in &s.pairs {
             assert_eq!(g.label(p[0] as usize), "stitch");
@@ -175,8 +188,13 @@ fn body_command_follows_the_measurements() {
     let out = dir.path().join("tall.obj");
     assert_eq!(gf_tests::garmentfarm(&["body", "--height", "175", "-o", out.to_str().unwrap()]), 0);
     let text = std::fs::read_to_string(&out).unwrap();
-    let ys: Vec<f64> = text.lines().filter(|l| l.starts_with("v ")).map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap()).collect();
-    let height = ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - ys.iter().cloned().fold(f64::INFINITY, f64::min);
+    let ys: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("v "))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
+    let height =
+        ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - ys.iter().cloned().fold(f64::INFINITY, f64::min);
     assert!((height - 175.0).abs() < 2.0, "height {height}");
     assert_eq!(gf_tests::garmentfarm(&["body", "--height=-3", "-o", dir.path().join("bad.obj").to_str().unwrap()]), 2);
     assert!(!dir.path().join("bad.obj").exists());

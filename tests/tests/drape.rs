@@ -6,7 +6,16 @@ use gf_tests::{garmentfarm, reference, tree};
 use std::path::Path;
 
 fn drape(spec: &Path, out: &Path, threads: &str, sim: &Path) -> serde_json::Value {
-    let code = garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "--threads", threads, "-o", out.to_str().unwrap()]);
+    let code = garmentfarm(&[
+        "drape",
+        spec.to_str().unwrap(),
+        "--sim",
+        sim.to_str().unwrap(),
+        "--threads",
+        threads,
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0);
     let name = spec.file_stem().unwrap().to_string_lossy().into_owned();
     gf_tests::read_json(&out.join(format!("{name}_sim_stats.json")))
@@ -31,7 +40,11 @@ fn a_skirt_drapes_on_the_default_body_without_flags_and_deterministically() {
     let seg = std::fs::read_to_string(a.join("skirt_2_panels_sim_segmentation.txt")).unwrap();
     assert_eq!(seg.lines().count(), nv);
     // The skirt hangs from the hips: nothing above the waist, nothing on the floor.
-    let ys: Vec<f64> = obj.lines().filter(|l| l.starts_with("v ")).map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap()).collect();
+    let ys: Vec<f64> = obj
+        .lines()
+        .filter(|l| l.starts_with("v "))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
     let (lo, hi) = ys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
     assert!(hi < 5.0 && lo > -90.0, "skirt spans y {lo:.1}..{hi:.1}");
     // Same bytes with two threads (the stats differ only in the wall time).
@@ -73,9 +86,15 @@ fn a_bad_sim_config_is_rejected_before_anything_runs() {
     std::fs::write(&sim, r#"{"time_step": -1}"#).unwrap();
     let out = dir.path().join("out");
     let spec = reference().join("templates/skirt_2_panels.json");
-    assert_eq!(garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]), 2);
+    assert_eq!(
+        garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]),
+        2
+    );
     std::fs::write(&sim, r#"{"no_such_setting": 1}"#).unwrap();
-    assert_eq!(garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]), 2);
+    assert_eq!(
+        garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]),
+        2
+    );
     assert!(!out.exists());
     // The 2021 sim-props files are accepted.
     let props = reference().join("sim_props/T_body_green_intersect_tolerance.json");

@@ -119,7 +119,10 @@ mod tests {
         let n = 20_000;
         let pts: Vec<Vec2> = (0..=n).map(|k| quad_bezier(s, c, e, k as f64 / n as f64)).collect();
         let poly: f64 = pts.windows(2).map(|w| gf_pattern::math::cross2(w[0], w[1])).sum::<f64>() / 2.0;
-        let exact = (2.0 * gf_pattern::math::cross2(s, c) + 2.0 * gf_pattern::math::cross2(c, e) + gf_pattern::math::cross2(s, e)) / 6.0;
+        let exact = (2.0 * gf_pattern::math::cross2(s, c)
+            + 2.0 * gf_pattern::math::cross2(c, e)
+            + gf_pattern::math::cross2(s, e))
+            / 6.0;
         assert!((poly - exact).abs() < 1e-6, "{poly} vs {exact}");
     }
 }

@@ -54,10 +54,8 @@ pub fn panel_is_disk(g: &Garment, panel: usize) -> Result<(), String> {
         if a < b || !directed.contains_key(&(b, a)) {
             undirected += 1;
         }
-        if !directed.contains_key(&(b, a)) {
-            if boundary_next.insert(a, b).is_some() {
-                return Err(format!("vertex {a} starts two boundary edges (not a manifold disk)"));
-            }
+        if !directed.contains_key(&(b, a)) && boundary_next.insert(a, b).is_some() {
+            return Err(format!("vertex {a} starts two boundary edges (not a manifold disk)"));
         }
     }
     let used: std::collections::HashSet<u32> = tris.iter().flatten().copied().collect();

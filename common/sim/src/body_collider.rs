@@ -36,7 +36,8 @@ impl Collider for MeshCollider {
         if s.distance >= max_distance {
             return None;
         }
-        let normal = if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
+        let normal =
+            if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
         Some(Proximity { distance: s.distance, normal })
     }
 }

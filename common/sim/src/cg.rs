@@ -90,7 +90,7 @@ pub fn solve(
         a.mul(p, &c, &mut q);
         filter.apply(&mut q);
         let cq = dot(&c, &q);
-        if !(cq > 0.0) {
+        if cq.is_nan() || cq <= 0.0 {
             break; // not positive definite along c (should not happen with PSD energies + mass)
         }
         let alpha = delta / cq;

@@ -218,7 +218,10 @@ impl SimConfig {
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError::Invalid { field: field.into(), message: format!("must be a positive number, found {v}") });
+                return Err(ConfigError::Invalid {
+                    field: field.into(),
+                    message: format!("must be a positive number, found {v}"),
+                });
             }
         }
         let non_negative = [
@@ -235,11 +238,17 @@ impl SimConfig {
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::Invalid { field: field.into(), message: format!("must be a number >= 0, found {v}") });
+                return Err(ConfigError::Invalid {
+                    field: field.into(),
+                    message: format!("must be a number >= 0, found {v}"),
+                });
             }
         }
         if self.cg_max_iterations == 0 {
-            return Err(ConfigError::Invalid { field: "cg_max_iterations".into(), message: "must be at least 1".into() });
+            return Err(ConfigError::Invalid {
+                field: "cg_max_iterations".into(),
+                message: "must be at least 1".into(),
+            });
         }
         Ok(())
     }

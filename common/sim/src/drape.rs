@@ -108,7 +108,14 @@ pub fn drape_observed(
             break;
         }
         let g = gap(&state.x);
-        observer(&Progress { sewing: true, step: log.sewing_steps, measure: g, cg_iterations: r.cg.iterations, contacts: r.contacts, kinetic: r.kinetic });
+        observer(&Progress {
+            sewing: true,
+            step: log.sewing_steps,
+            measure: g,
+            cg_iterations: r.cg.iterations,
+            contacts: r.contacts,
+            kinetic: r.kinetic,
+        });
         if g < cfg.sewing_close_cm {
             break;
         }
@@ -128,10 +135,11 @@ pub fn drape_observed(
     // are welded as soon as they close (the model is rebuilt then).
     let n_vertices = garment.uv.len();
     let mut vx = state.x; // per-vertex positions and velocities carried across rebuilds
-    // Draping starts from rest: the sewing pull's momentum is not physical.
+                          // Draping starts from rest: the sewing pull's momentum is not physical.
     let mut vv = vec![Vec3::ZERO; state.v.len()];
     let close = cfg.weld_max_gap_cm.max(cfg.sewing_close_cm);
-    let mut welded: Vec<bool> = pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
+    let mut welded: Vec<bool> =
+        pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
     let p = params(cfg, cfg.gravity);
     let mut calm_steps = 0;
     while !(log.non_finite || log.out_of_time) {
@@ -200,10 +208,8 @@ pub fn drape_observed(
         }
     }
     log.seam_max_gap_cm = gap(&vx);
-    log.seam_open_pairs = pairs
-        .iter()
-        .filter(|&&[a, b]| (vx[a as usize] - vx[b as usize]).length() > cfg.thresholds.seam_gap_cm)
-        .count();
+    log.seam_open_pairs =
+        pairs.iter().filter(|&&[a, b]| (vx[a as usize] - vx[b as usize]).length() > cfg.thresholds.seam_gap_cm).count();
     let weld = WeldMap::from_seams(garment);
     let start_positions = weld.node_positions(&garment.positions);
     let positions = weld.node_positions(&vx);

@@ -10,7 +10,9 @@ pub fn random_positions<const N: usize>(seed: u64, scale: f64) -> [Vec3; N] {
         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
-    std::array::from_fn(|i| Vec3::new(i as f64 * 0.9 + next() * scale, (i % 2) as f64 * 0.8 + next() * scale, next() * scale))
+    std::array::from_fn(|i| {
+        Vec3::new(i as f64 * 0.9 + next() * scale, (i % 2) as f64 * 0.8 + next() * scale, next() * scale)
+    })
 }
 
 /// Central differences of energy vs gradient and of gradient vs Hessian (blocks row-major, N x N).

@@ -6,18 +6,18 @@
 //! contacts through the [`collider::Collider`] trait. No I/O, no async; results do not depend on the
 //! number of threads (fixed-order reductions in [`sparse`]).
 
-pub mod math;
-pub mod membrane;
-mod fd_check;
 pub mod bending;
+pub mod body_collider;
 pub mod cg;
-pub mod sparse;
-pub mod spring;
 pub mod collider;
 pub mod config;
-pub mod model;
-pub mod step;
 pub mod drape;
-mod scenario_tests;
-pub mod body_collider;
+mod fd_check;
+pub mod math;
+pub mod membrane;
+pub mod model;
 pub mod quality;
+mod scenario_tests;
+pub mod sparse;
+pub mod spring;
+pub mod step;

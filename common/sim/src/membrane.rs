@@ -18,7 +18,7 @@ impl TriangleRest {
     pub fn new(a: Vec2, b: Vec2, c: Vec2) -> Option<Self> {
         let dm = Mat2::from_cols(b - a, c - a);
         let det = dm.determinant();
-        if !(det.abs() > 1e-12) {
+        if det.is_nan() || det.abs() <= 1e-12 {
             return None;
         }
         let inv = dm.inverse();

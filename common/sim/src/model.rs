@@ -101,7 +101,8 @@ impl Model {
         let tri_blocks = tris.iter().map(|t| std::array::from_fn(|ij| pattern.index(t[ij / 3], t[ij % 3]))).collect();
         let bend_blocks =
             bend.iter().map(|s| std::array::from_fn(|ij| pattern.index(s.nodes[ij / 4], s.nodes[ij % 4]))).collect();
-        let spring_blocks = springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
+        let spring_blocks =
+            springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
         let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
         Ok(Self {
             n,

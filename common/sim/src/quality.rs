@@ -35,10 +35,18 @@ pub fn welded_triangles(g: &Garment, d: &Drape) -> Vec<[u32; 3]> {
 }
 
 /// Measure and judge a drape.
-pub fn check(g: &Garment, d: &Drape, body: &MeshCollider, body_positions: &[Vec3], body_edges: &[[u32; 2]], cfg: &SimConfig) -> (Measures, Vec<Failure>) {
+pub fn check(
+    g: &Garment,
+    d: &Drape,
+    body: &MeshCollider,
+    body_positions: &[Vec3],
+    body_edges: &[[u32; 2]],
+    cfg: &SimConfig,
+) -> (Measures, Vec<Failure>) {
     let th = &cfg.thresholds;
     let mut fails = Vec::new();
-    let mut fail = |reason, measure, value: f64, threshold: f64| fails.push(Failure { reason, measure, value, threshold });
+    let mut fail =
+        |reason, measure, value: f64, threshold: f64| fails.push(Failure { reason, measure, value, threshold });
     let mut m = Measures::default();
     if d.log.non_finite || !d.positions.iter().all(|p| p.is_finite()) {
         fail("non_finite", "non_finite_positions", 1.0, 0.0);
@@ -75,9 +83,19 @@ pub fn check(g: &Garment, d: &Drape, body: &MeshCollider, body_positions: &[Vec3
     m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;
     m.deepest_cm = (-depths.iter().copied().fold(f64::INFINITY, f64::min)).max(0.0);
     if m.body_edges_crossing_length_cm > th.body_edges_crossing_cm {
-        fail("intersect_colliders", "body_edges_crossing_length_cm", m.body_edges_crossing_length_cm, th.body_edges_crossing_cm);
+        fail(
+            "intersect_colliders",
+            "body_edges_crossing_length_cm",
+            m.body_edges_crossing_length_cm,
+            th.body_edges_crossing_cm,
+        );
     } else if m.cloth_edges_crossing_body > th.cloth_edges_crossing {
-        fail("intersect_colliders", "cloth_edges_crossing_body", m.cloth_edges_crossing_body as f64, th.cloth_edges_crossing as f64);
+        fail(
+            "intersect_colliders",
+            "cloth_edges_crossing_body",
+            m.cloth_edges_crossing_body as f64,
+            th.cloth_edges_crossing as f64,
+        );
     } else if m.deep_node_fraction > th.deep_node_fraction {
         fail("intersect_colliders", "deep_node_fraction", m.deep_node_fraction, th.deep_node_fraction);
     }

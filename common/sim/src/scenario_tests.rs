@@ -122,7 +122,9 @@ fn same_result_for_one_and_two_threads() {
     let sphere = Sphere { centre: Vec3::ZERO, radius: 12.0 };
     let g = sheet(40.0, 13.0, 2.0);
     let cfg = SimConfig { max_steps: 60, ..SimConfig::default() };
-    let run = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| drape(&g, &sphere, &cfg).unwrap());
+    let run = |t: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| drape(&g, &sphere, &cfg).unwrap())
+    };
     let (a, b) = (run(1), run(2));
     assert_eq!(a.positions.len(), b.positions.len());
     for (p, q) in a.positions.iter().zip(&b.positions) {

@@ -83,10 +83,8 @@ impl BlockMatrix {
 
 /// Sum of a per-node quantity, in a fixed order of fixed chunks.
 pub fn sum_by<F: Fn(usize) -> f64 + Sync>(n: usize, f: F) -> f64 {
-    let partials: Vec<f64> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum())
-        .collect();
+    let partials: Vec<f64> =
+        (0..n.div_ceil(CHUNK)).into_par_iter().map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum()).collect();
     partials.iter().sum()
 }
 
@@ -100,7 +98,8 @@ mod tests {
 
     #[test]
     fn dot_is_independent_of_thread_count() {
-        let a: Vec<Vec3> = (0..10_000).map(|i| Vec3::new((i as f64).sin(), (i as f64 * 0.3).cos(), 1e-3 * i as f64)).collect();
+        let a: Vec<Vec3> =
+            (0..10_000).map(|i| Vec3::new((i as f64).sin(), (i as f64 * 0.3).cos(), 1e-3 * i as f64)).collect();
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| dot(&a, &a));
         let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| dot(&a, &a));
         assert_eq!(one.to_bits(), two.to_bits());

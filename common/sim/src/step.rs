@@ -75,15 +75,24 @@ pub struct Workspace {
 
 impl Workspace {
     pub fn new(m: &Model) -> Self {
-        Self { k: BlockMatrix::zeros(&m.pattern), a: BlockMatrix::zeros(&m.pattern), dv: vec![Vec3::ZERO; m.n], released: vec![false; m.n] }
+        Self {
+            k: BlockMatrix::zeros(&m.pattern),
+            a: BlockMatrix::zeros(&m.pattern),
+            dv: vec![Vec3::ZERO; m.n],
+            released: vec![false; m.n],
+        }
     }
 }
 
 /// Elastic energy, forces (minus gradient) and Hessian K of membrane + bending into `k`; returns energy.
 fn assemble_elastic(m: &Model, x: &[Vec3], mat: &MaterialParams, k: &mut BlockMatrix, force: &mut [Vec3]) -> f64 {
     k.clear();
-    let evals: Vec<_> =
-        m.tris.par_iter().zip(&m.rest).map(|(t, r)| evaluate(r, &mat.membrane, t.map(|i| x[i as usize]), true)).collect();
+    let evals: Vec<_> = m
+        .tris
+        .par_iter()
+        .zip(&m.rest)
+        .map(|(t, r)| evaluate(r, &mat.membrane, t.map(|i| x[i as usize]), true))
+        .collect();
     let mut energy = 0.0;
     for ((t, e), idx) in m.tris.iter().zip(&evals).zip(&m.tri_blocks) {
         energy += e.energy;

@@ -2,7 +2,7 @@
 
 use super::sample::{sample_dataset, SampleOptions};
 use super::templates::{self, Template};
-use crate::cli::BenchSampleArgs;
+use crate::cli::{BenchDrapeArgs, BenchSampleArgs, BenchTemplatesArgs};
 use crate::CommandError;
 use gf_pattern::sample::{sample_design, sample_seed, DEFAULT_MAX_ATTEMPTS};
 use gf_pattern::IntersectionTest;
@@ -125,5 +125,84 @@ pub fn sample(args: &BenchSampleArgs) -> Result<(), CommandError> {
         m[1] / ORIGINAL_IN_MEMORY_PER_MIN,
         m[3] / ORIGINAL_WITH_FILES_PER_MIN
     );
+    Ok(())
+}
+
+fn templates_or_default(paths: &[PathBuf]) -> Result<Vec<Template>, CommandError> {
+    if paths.is_empty() {
+        default_templates()
+    } else {
+        templates::load_all(paths)
+    }
+}
+
+/// Meshing time per template (median of 5 runs, all threads).
+pub fn mesh(args: &BenchTemplatesArgs) -> Result<(), CommandError> {
+    println!("{:<30} {:>9} {:>10} {:>10}", "template", "vertices", "triangles", "ms");
+    for t in templates_or_default(&args.templates)? {
+        let mut times = Vec::new();
+        let mut counts = (0, 0);
+        for _ in 0..5 {
+            let start = Instant::now();
+            let g = gf_mesh::assemble(&t.spec, &gf_mesh::AssemblyOptions::default())
+                .map_err(|e| CommandError::input(format!("{}: {e}", t.origin)))?;
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+            counts = (g.uv.len(), g.triangles.len());
+        }
+        println!("{:<30} {:>9} {:>10} {:>10.2}", t.name, counts.0, counts.1, median(times));
+    }
+    Ok(())
+}
+
+/// Drape every template on a body for each resolution and thread count.
+pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
+    let ts = templates_or_default(&args.templates)?;
+    let reference_body = PathBuf::from("../shared/reference/bodies/f_smpl_template.obj");
+    let body_path = args.body.clone().or_else(|| reference_body.is_file().then_some(reference_body));
+    let body = super::body::load(body_path.as_deref())?;
+    println!("body: {}", body.name);
+    println!(
+        "{:<30} {:>6} {:>4} {:>7} {:>6} {:>6} {:>8} {:>8}  outcome",
+        "template", "res", "thr", "nodes", "sew", "steps", "ms/step", "wall s"
+    );
+    let scratch = std::env::temp_dir().join(format!("garmentfarm-bench-drape-{}", std::process::id()));
+    let mut walls = Vec::new();
+    for t in &ts {
+        let spec_path = scratch.join(format!("{}.json", t.name));
+        std::fs::create_dir_all(&scratch).map_err(|e| CommandError::io(&scratch, e))?;
+        crate::dataset::atomic::write_atomic(&spec_path, t.spec.to_json_string().as_bytes(), false)?;
+        for &res in &args.resolutions {
+            for &threads in &args.threads {
+                let cfg = gf_sim::config::SimConfig { resolution_cm: res, ..Default::default() };
+                let s = pool(threads)?.install(|| super::drape::drape_file(&spec_path, &body, &cfg, &[], &scratch))?;
+                let outcome = if s.failures.is_empty() {
+                    "ok".to_owned()
+                } else {
+                    s.failures.iter().map(|f| f.reason).collect::<Vec<_>>().join(",")
+                };
+                let steps = s.steps + s.sewing_steps;
+                println!(
+                    "{:<30} {:>6.2} {:>4} {:>7} {:>6} {:>6} {:>8.1} {:>8.2}  {outcome}",
+                    t.name,
+                    res,
+                    threads,
+                    s.nodes,
+                    s.sewing_steps,
+                    s.steps,
+                    s.wall_seconds * 1e3 / steps.max(1) as f64,
+                    s.wall_seconds
+                );
+                if (res - gf_mesh::DEFAULT_RESOLUTION_CM).abs() < 1e-9
+                    && threads == *args.threads.iter().max().unwrap_or(&1)
+                {
+                    walls.push(s.wall_seconds);
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    if !walls.is_empty() {
+        println!("median wall time at the default resolution, most threads: {:.2} s (target < 10 s)", median(walls));
+    }
     Ok(())
 }

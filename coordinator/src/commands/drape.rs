@@ -40,19 +40,43 @@ pub struct DrapeSummary {
 }
 
 /// Drape `spec_path` on `body` into `out_dir` (the library entry point behind the command).
-pub fn drape_file(spec_path: &Path, body: &Body, cfg: &SimConfig, flip_seams: &[usize], out_dir: &Path) -> Result<DrapeSummary, CommandError> {
+pub fn drape_file(
+    spec_path: &Path,
+    body: &Body,
+    cfg: &SimConfig,
+    flip_seams: &[usize],
+    out_dir: &Path,
+) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
     output_dir(out_dir)?;
     let out = |suffix: &str| out_dir.join(format!("{name}_{suffix}"));
     let start = std::time::Instant::now();
-    let finish = |failures: Vec<Failure>, stats: serde_json::Value, nodes, steps, sewing_steps| -> Result<DrapeSummary, CommandError> {
+    let finish = |failures: Vec<Failure>,
+                  stats: serde_json::Value,
+                  nodes,
+                  steps,
+                  sewing_steps|
+     -> Result<DrapeSummary, CommandError> {
         let text = crate::dataset::properties::to_text(&stats);
         write_atomic(&out("sim_stats.json"), text.as_bytes(), false)?;
-        Ok(DrapeSummary { name: name.clone(), failures, nodes, steps, sewing_steps, wall_seconds: start.elapsed().as_secs_f64(), stats })
+        Ok(DrapeSummary {
+            name: name.clone(),
+            failures,
+            nodes,
+            steps,
+            sewing_steps,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            stats,
+        })
     };
     // SPEC B.7.4: a pattern that intersects itself is not simulated.
     if let Some(p) = first_self_intersecting_panel(&spec, gf_pattern::IntersectionTest::Curve) {
-        let f = Failure { reason: "pattern_loading", measure: "self_intersecting_panel", value: p.0 as f64, threshold: 0.0 };
+        let f = Failure {
+            reason: "pattern_loading",
+            measure: "self_intersecting_panel",
+            value: p.0 as f64,
+            threshold: 0.0,
+        };
         let stats = json!({"name": name, "outcome": "failed", "fails": ["pattern_loading"], "failures": [&f],
             "panel": spec.panel(p).name});
         return finish(vec![f], stats, 0, 0, 0);
@@ -62,9 +86,17 @@ pub fn drape_file(spec_path: &Path, body: &Body, cfg: &SimConfig, flip_seams: &[
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let mut observe = |p: &gf_sim::drape::Progress| {
-        tracing::debug!(sewing = p.sewing, step = p.step, measure = p.measure, cg = p.cg_iterations, contacts = p.contacts, "drape step");
+        tracing::debug!(
+            sewing = p.sewing,
+            step = p.step,
+            measure = p.measure,
+            cg = p.cg_iterations,
+            contacts = p.contacts,
+            "drape step"
+        );
     };
-    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| CommandError::input(format!("{}: {e}", spec_path.display())))?;
+    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe)
+        .map_err(|e| CommandError::input(format!("{}: {e}", spec_path.display())))?;
     let body_edges = gf_geom::unique_edges(&body.triangles);
     let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
     let normals = vertex_normals(&g, &d.weld, &d.positions);
@@ -101,8 +133,15 @@ pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {
     let verdict = if s.failures.is_empty() {
         "ok".to_owned()
     } else {
-        s.failures.iter().map(|f| format!("{} ({} = {:.4} > {})", f.reason, f.measure, f.value, f.threshold)).collect::<Vec<_>>().join(", ")
+        s.failures
+            .iter()
+            .map(|f| format!("{} ({} = {:.4} > {})", f.reason, f.measure, f.value, f.threshold))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
-    println!("{}: {} nodes, {} sewing + {} drape steps, {:.2} s: {verdict}", s.name, s.nodes, s.sewing_steps, s.steps, s.wall_seconds);
+    println!(
+        "{}: {} nodes, {} sewing + {} drape steps, {:.2} s: {verdict}",
+        s.name, s.nodes, s.sewing_steps, s.steps, s.wall_seconds
+    );
     Ok(())
 }

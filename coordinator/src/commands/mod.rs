@@ -1,6 +1,18 @@
 //! One module per subcommand; each exposes a function that tests call directly.
 
 pub mod apply;
+pub mod assemble;
 pub mod bench;
+pub mod bench_farm;
+pub mod bench_stages;
+pub mod body;
+pub mod coordinator;
+pub mod drape;
+pub mod garment_obj;
+pub mod render;
+pub mod run;
 pub mod sample;
+pub mod scan;
+pub mod status;
 pub mod templates;
+pub mod worker;

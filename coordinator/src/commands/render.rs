@@ -1,0 +1,187 @@
+//! `garmentfarm render`: front and back pictures of a garment on its body (SPEC B.7.8, B.11.1),
+//! `<name>_camera_front.png` and `<name>_camera_back.png`, optionally coloured by segmentation label.
+//!
+//! The cameras are orthographic and framed on the body (with a 5 % margin), so every garment on one body is
+//! drawn at the same place and scale, and a garment that fell off shows as missing rather than shrinking
+//! the body to a dot; see gf-render.
+
+use super::assemble::output_dir;
+use super::body::{self, Body};
+use super::garment_obj::{read_labels, read_obj};
+use super::scan::garment_name;
+use crate::cli::RenderArgs;
+use crate::dataset::atomic::write_atomic;
+use crate::CommandError;
+use gf_render::{Camera, Paint, RenderMesh, RenderOptions, Rgb, Scene, SegmentationPalette, View};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How to draw the garment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    pub options: RenderOptions,
+    /// Linear RGB in 0..=1, used when there are no labels.
+    pub garment_colour: Rgb,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self { options: RenderOptions::default(), garment_colour: gf_render::GARMENT_COLOUR }
+    }
+}
+
+impl RenderSettings {
+    /// From a stage settings object (a farm config's `render` section): `size`, `supersample` (whole
+    /// numbers) and `garment_color` (`[r, g, b]` in 0..1 as the 2021 config, or a `"#RRGGBB"` string);
+    /// missing keys keep the defaults.
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, CommandError> {
+        let err = |m: String| CommandError::input(format!("render settings: {m}"));
+        let obj = v.as_object().ok_or_else(|| err(format!("expected an object, got {v}")))?;
+        let mut s = RenderSettings::default();
+        for (key, value) in obj {
+            let whole = || {
+                value
+                    .as_u64()
+                    .and_then(|n| u32::try_from(n).ok())
+                    .ok_or_else(|| err(format!("`{key}` must be a whole number, got {value}")))
+            };
+            match key.as_str() {
+                "size" => s.options.size = whole()?,
+                "supersample" => s.options.supersample = whole()?,
+                "garment_color" | "garment_colour" => {
+                    s.garment_colour = match value {
+                        serde_json::Value::String(text) => parse_colour(text),
+                        serde_json::Value::Array(a) => {
+                            let c: Option<Vec<f64>> = a.iter().map(serde_json::Value::as_f64).collect();
+                            match c.as_deref() {
+                                Some(&[r, g, b]) => Rgb([r, g, b]).validate().map(|()| Rgb([r, g, b])),
+                                _ => Err(format!("`{key}` must be three numbers, got {value}")),
+                            }
+                        }
+                        _ => Err(format!("`{key}` must be [r, g, b] or \"#RRGGBB\", got {value}")),
+                    }
+                    .map_err(err)?
+                }
+                _ => return Err(err(format!("unknown key `{key}`"))),
+            }
+        }
+        s.options.validate().map_err(|e| err(e.to_string()))?;
+        Ok(s)
+    }
+}
+
+/// What a render produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSummary {
+    pub name: String,
+    pub faces: usize,
+    /// The files written: front, then back.
+    pub outputs: Vec<PathBuf>,
+    pub seconds: f64,
+}
+
+/// `R,G,B` (linear, 0..=1, like the 2021 `garment_color`) or `#RRGGBB` / `RRGGBB` (sRGB hex).
+pub fn parse_colour(s: &str) -> Result<Rgb, String> {
+    let hex = s.strip_prefix('#').unwrap_or(s);
+    if hex.len() == 6 && !s.contains(',') {
+        let v = u32::from_str_radix(hex, 16).map_err(|_| format!("`{s}` is not a hex colour like #CC3333"))?;
+        return Ok(Rgb::from_srgb_hex(v));
+    }
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| format!("`{s}`: expected R,G,B in 0..1 or #RRGGBB")))
+        .collect::<Result<_, _>>()?;
+    let c = match parts[..] {
+        [r, g, b] => Rgb([r, g, b]),
+        _ => return Err(format!("`{s}`: expected three numbers R,G,B in 0..1 or #RRGGBB")),
+    };
+    c.validate()?;
+    Ok(c)
+}
+
+/// The scene of a garment (painted with `paint`) on `body`.
+pub fn scene(garment: gf_geom::TriMesh, paint: Paint, body: &Body) -> Scene {
+    let body_mesh = gf_geom::TriMesh { positions: body.positions.clone(), triangles: body.triangles.clone() };
+    Scene {
+        meshes: vec![
+            RenderMesh::new("body", body_mesh, Paint::Uniform(gf_render::BODY_COLOUR)),
+            RenderMesh::new("garment", garment, paint),
+        ],
+    }
+}
+
+/// The box the cameras frame: the body's (mesh 0 of a [`scene`]), or everything if it has no triangles.
+pub fn frame(scene: &Scene) -> gf_geom::Aabb {
+    match scene.meshes.first().map(|m| m.mesh.aabb()) {
+        Some(b) if !b.is_empty() => b,
+        _ => scene.aabb(),
+    }
+}
+
+/// Front and back PNG bytes of `scene`, framed on `frame`.
+pub fn render_views(
+    scene: &Scene,
+    frame: &gf_geom::Aabb,
+    options: &RenderOptions,
+) -> Result<Vec<(View, Vec<u8>)>, gf_render::RenderError> {
+    View::ALL
+        .into_iter()
+        .map(|view| {
+            let camera = Camera::framing(view, frame, Camera::DEFAULT_MARGIN)
+                .ok_or_else(|| gf_render::RenderError::Options("nothing to frame: the scene is empty".into()))?;
+            Ok((view, gf_render::render(scene, &camera, options)?.to_png()?))
+        })
+        .collect()
+}
+
+/// Render `mesh` (an OBJ; coloured by `segmentation` labels if given) on `body` into `out_dir` (created if
+/// missing). Everything is read, checked and rendered before anything is written.
+pub fn render_files(
+    mesh: &Path,
+    segmentation: Option<&Path>,
+    body: &Body,
+    settings: &RenderSettings,
+    out_dir: &Path,
+) -> Result<RenderSummary, CommandError> {
+    let start = Instant::now();
+    let name = garment_name(mesh);
+    settings.options.validate().map_err(|e| CommandError::input(e.to_string()))?;
+    let obj = read_obj(mesh)?;
+    let paint = match segmentation {
+        None => Paint::Uniform(settings.garment_colour),
+        Some(seg) => {
+            let labels = read_labels(seg, obj.positions.len(), mesh)?;
+            let palette = SegmentationPalette::from_first_appearance(labels.iter().map(String::as_str));
+            Paint::PerVertex(labels.iter().map(|l| palette.colour(l)).collect())
+        }
+    };
+    let faces = obj.triangles.len();
+    let scene = scene(obj.tri_mesh(), paint, body);
+    let pictures = render_views(&scene, &frame(&scene), &settings.options).map_err(|e| match e {
+        gf_render::RenderError::Mesh { mesh: m, message } if m == "body" => {
+            CommandError::input(format!("{}: {message}", body.name))
+        }
+        gf_render::RenderError::Png(e) => CommandError::Other(anyhow::anyhow!("png encoding: {e}")),
+        e => CommandError::input(format!("{}: {e}", mesh.display())),
+    })?;
+    output_dir(out_dir)?;
+    let mut outputs = Vec::new();
+    for (view, bytes) in pictures {
+        let path = out_dir.join(format!("{name}_{}.png", view.camera_name()));
+        write_atomic(&path, &bytes, false)?;
+        outputs.push(path);
+    }
+    Ok(RenderSummary { name, faces, outputs, seconds: start.elapsed().as_secs_f64() })
+}
+
+pub fn run(args: &RenderArgs) -> Result<(), CommandError> {
+    let body = body::load(args.body.as_deref())?;
+    let settings = RenderSettings {
+        options: RenderOptions { size: args.size, supersample: args.supersample, ..RenderOptions::default() },
+        garment_colour: args.garment_color.unwrap_or(gf_render::GARMENT_COLOUR),
+    };
+    let s = render_files(&args.mesh, args.segmentation.as_deref(), &body, &settings, &args.output)?;
+    let files: Vec<String> = s.outputs.iter().map(|p| p.display().to_string()).collect();
+    println!("{}: {} faces, {:.2} s; wrote {}", s.name, s.faces, s.seconds, files.join(", "));
+    Ok(())
+}

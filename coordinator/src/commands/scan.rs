@@ -1,0 +1,153 @@
+//! `garmentfarm scan`: scan imitation of one draped garment (SPEC B.10), writing
+//! `<name>_scan_imitation.obj` (the visible faces, with their texture coordinates and normals) and
+//! `<name>_scan_imitation_segmentation.txt` (the labels of the vertices that are left).
+
+use super::assemble::output_dir;
+use super::body::{self, Body};
+use super::garment_obj::{read_labels, read_obj, subset_obj_text};
+use crate::cli::ScanArgs;
+use crate::dataset::atomic::write_atomic;
+use crate::CommandError;
+use gf_scan::ScanOptions;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The knobs of the scan stage (SPEC B.10 `test_rays_num`, `visible_rays_num`, and the seed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScanSettings {
+    pub rays: u32,
+    pub visible: u32,
+    /// The sample seed; `None` derives one from the garment name ([`seed_from_name`]).
+    pub seed: Option<u64>,
+}
+
+impl Default for ScanSettings {
+    fn default() -> Self {
+        Self { rays: gf_scan::DEFAULT_RAYS, visible: gf_scan::DEFAULT_VISIBLE, seed: None }
+    }
+}
+
+impl ScanSettings {
+    /// From a stage settings object (a farm config's `scan` section): `rays` and `visible`, or their 2021
+    /// names `test_rays_num` and `visible_rays_num`; missing keys keep the defaults, the seed is the caller's.
+    pub fn from_json(v: &serde_json::Value, seed: Option<u64>) -> Result<Self, CommandError> {
+        let obj =
+            v.as_object().ok_or_else(|| CommandError::input(format!("scan settings: expected an object, got {v}")))?;
+        let mut s = ScanSettings { seed, ..ScanSettings::default() };
+        for (key, value) in obj {
+            let n = value.as_u64().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
+                CommandError::input(format!("scan settings: `{key}` must be a whole number, got {value}"))
+            })?;
+            match key.as_str() {
+                "rays" | "test_rays_num" => s.rays = n,
+                "visible" | "visible_rays_num" => s.visible = n,
+                _ => return Err(CommandError::input(format!("scan settings: unknown key `{key}`"))),
+            }
+        }
+        Ok(s)
+    }
+}
+
+/// What a scan produced, for the caller (CLI, farm worker, bench).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanSummary {
+    pub name: String,
+    pub faces: usize,
+    pub faces_removed: usize,
+    pub vertices: usize,
+    pub vertices_removed: usize,
+    pub rays_cast: u64,
+    /// The seed the ray directions came from.
+    pub seed: u64,
+    /// The files written: the OBJ, then the segmentation.
+    pub outputs: Vec<PathBuf>,
+    pub seconds: f64,
+}
+
+/// The garment name of a stage file: its stem without a trailing `_sim` (`<name>_sim.obj` -> `<name>`).
+pub fn garment_name(path: &Path) -> String {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    match stem.strip_suffix("_sim") {
+        Some(name) if !name.is_empty() => name.to_owned(),
+        _ => stem,
+    }
+}
+
+/// The default seed of a garment without one: FNV-1a of its name, so every garment of a dataset gets its
+/// own rays and a re-run gets the same ones. The farm passes the sample seed instead.
+pub fn seed_from_name(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// Scan `mesh` (an OBJ) with labels `segmentation` on `body` into `out_dir` (created if missing).
+/// Everything is read and checked before anything is written.
+pub fn scan_files(
+    mesh: &Path,
+    segmentation: &Path,
+    body: &Body,
+    settings: &ScanSettings,
+    out_dir: &Path,
+) -> Result<ScanSummary, CommandError> {
+    let start = Instant::now();
+    let name = garment_name(mesh);
+    let seed = settings.seed.unwrap_or_else(|| seed_from_name(&name));
+    let (rays, visible) = (settings.rays, settings.visible);
+    let options = ScanOptions { rays, visible, seed };
+    options.validate().map_err(|e| CommandError::input(e.to_string()))?;
+    let obj = read_obj(mesh)?;
+    let labels = read_labels(segmentation, obj.positions.len(), mesh)?;
+    let garment = obj.tri_mesh();
+    let body_mesh = gf_geom::TriMesh { positions: body.positions.clone(), triangles: body.triangles.clone() };
+    let scan = gf_scan::scan(&garment, Some(&body_mesh), &options).map_err(|e| match e {
+        gf_scan::ScanError::Body(e) => CommandError::input(format!("{}: {e}", body.name)),
+        e => CommandError::input(format!("{}: {e}", mesh.display())),
+    })?;
+    let kept_labels =
+        scan.carry(&labels).map_err(|e| CommandError::input(format!("{}: {e}", segmentation.display())))?;
+    let header = format!(
+        "# garmentfarm scan imitation of {}: units cm; {} of {} faces seen ({} rays per face, {} must see, seed {seed})\n",
+        mesh.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        scan.kept_faces.len(),
+        scan.original_faces,
+        rays,
+        visible
+    );
+    let obj_text = subset_obj_text(&obj, &scan.kept_faces, &scan.kept_vertices, &header);
+    let labels_text: String = kept_labels.iter().flat_map(|l| [l.as_str(), "\n"]).collect();
+    output_dir(out_dir)?;
+    let outputs = vec![
+        out_dir.join(format!("{name}_scan_imitation.obj")),
+        out_dir.join(format!("{name}_scan_imitation_segmentation.txt")),
+    ];
+    write_atomic(&outputs[0], obj_text.as_bytes(), false)?;
+    write_atomic(&outputs[1], labels_text.as_bytes(), false)?;
+    Ok(ScanSummary {
+        name,
+        faces: scan.original_faces,
+        faces_removed: scan.faces_removed(),
+        vertices: scan.original_vertices,
+        vertices_removed: scan.vertices_removed(),
+        rays_cast: scan.rays_cast,
+        seed,
+        outputs,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+pub fn run(args: &ScanArgs) -> Result<(), CommandError> {
+    let body = body::load(args.body.as_deref())?;
+    let settings = ScanSettings { rays: args.rays, visible: args.visible, seed: args.seed };
+    let s = scan_files(&args.mesh, &args.segmentation, &body, &settings, &args.output)?;
+    println!(
+        "{}: {} of {} faces removed ({} of {} vertices), {} rays, {:.2} s; wrote {}",
+        s.name,
+        s.faces_removed,
+        s.faces,
+        s.vertices_removed,
+        s.vertices,
+        s.rays_cast,
+        s.seconds,
+        s.outputs[0].display()
+    );
+    Ok(())
+}

@@ -1,0 +1,383 @@
+//! `Farm`: the state machine (state.rs) behind one lock, the group committer, and the dataset folder. Every
+//! call that changes state returns only after the change is durable; every answer waits for the changes it
+//! could have observed.
+
+use super::artifacts;
+use super::commit::Committer;
+use super::config::RunConfig;
+use super::plan::Plan;
+use super::record::{RunMeta, TaskRecord, TaskState, META_KEY, TASK_PREFIX};
+use super::state::{Begin, Policy, State, COORDINATOR_WORKER};
+use super::store::{SharedStore, Write};
+use super::FarmPaths;
+use crate::CommandError;
+use gf_proto::Error;
+use gf_task::{
+    stage_seed, ArtifactEntry, ArtifactName, Attempt, AttemptRef, Completion, FailReport, LeaseRequest, LeasedTask,
+    Stage, TaskId,
+};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tracing::{info, warn};
+
+/// A run of the farm: its plan, its state, its store.
+#[derive(Debug)]
+pub struct Farm {
+    state: Mutex<State>,
+    commit: Committer,
+    /// Woken when tasks become ready (long-polling leases wait on it) or the run completes.
+    pub wakeup: tokio::sync::Notify,
+    pub plan: Plan,
+    pub paths: FarmPaths,
+    /// The final (frozen) `dataset_properties.json` has been written.
+    frozen_written: AtomicBool,
+}
+
+fn storage(e: super::store::StoreError) -> Error {
+    Error::Storage(e.0)
+}
+
+impl Farm {
+    /// Open the run stored in `store`, or create it from `config`. On resume the config, when given, must be
+    /// the one the run was created with.
+    pub fn open(store: SharedStore, paths: FarmPaths, config: Option<RunConfig>) -> Result<Arc<Farm>, CommandError> {
+        let other = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
+        let meta = match store.get(META_KEY).map_err(other)? {
+            Some(bytes) => {
+                let meta: RunMeta = serde_json::from_slice(&bytes).map_err(|e| {
+                    CommandError::Other(anyhow::anyhow!("{}: bad meta record: {e}", paths.db.display()))
+                })?;
+                if let Some(c) = &config {
+                    if c.fingerprint() != meta.config.fingerprint() {
+                        return Err(CommandError::input(format!(
+                            "{}: this run was started with another dataset config; give the same config to resume \
+                             it, or another output folder",
+                            paths.dataset.display()
+                        )));
+                    }
+                }
+                meta
+            }
+            None => {
+                let config = config.ok_or_else(|| {
+                    CommandError::input(format!("{}: no run here (start one with a config)", paths.db.display()))
+                })?;
+                Self::create(&store, &paths, config)?
+            }
+        };
+        let plan = Plan::new(meta)?;
+        plan.write_fixed_files(&paths)?;
+        let swept = artifacts::sweep_temp_files(&paths.dataset);
+        if swept > 0 {
+            info!(files = swept, "removed temporary files of an interrupted coordinator");
+        }
+        Self::open_plan(store, paths, plan)
+    }
+
+    /// Open a stored run to look at it (status, checks): nothing is written to the dataset or the store.
+    pub fn inspect(store: SharedStore, paths: FarmPaths) -> Result<Arc<Farm>, CommandError> {
+        let bytes = store
+            .get(META_KEY)
+            .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display())))?
+            .ok_or_else(|| CommandError::input(format!("{}: no run here", paths.db.display())))?;
+        let meta: RunMeta = serde_json::from_slice(&bytes)
+            .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: bad meta record: {e}", paths.db.display())))?;
+        Self::open_plan(store, paths, Plan::new(meta)?)
+    }
+
+    /// Open a run whose plan is already made (its records must be in the store).
+    pub fn open_plan(store: SharedStore, paths: FarmPaths, plan: Plan) -> Result<Arc<Farm>, CommandError> {
+        let other = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
+        let mut records: HashMap<Vec<u8>, Vec<u8>> =
+            store.scan_prefix(TASK_PREFIX).map_err(other)?.into_iter().collect();
+        let mut tasks = Vec::with_capacity(plan.tasks.len());
+        for (g, id) in &plan.tasks {
+            let key = super::record::task_key(id);
+            let bytes = records.remove(&key).ok_or_else(|| {
+                CommandError::Other(anyhow::anyhow!("{}: the store has no record of task {id}", paths.db.display()))
+            })?;
+            let rec = TaskRecord::decode(&bytes)
+                .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: task {id}: {e}", paths.db.display())))?;
+            tasks.push((id.clone(), *g, rec));
+        }
+        let c = &plan.meta.config;
+        let policy = Policy {
+            lease: Duration::from_millis(c.lease_ms as u64),
+            max_attempts: c.max_attempts,
+            backoff_base_ms: c.backoff_base_ms,
+            backoff_max_ms: c.backoff_max_ms,
+        };
+        let state = State::new(tasks, policy, Instant::now());
+        info!(
+            dataset = %paths.dataset.display(), garments = plan.garments.len(), tasks = state.tasks.len(),
+            remaining = state.remaining, "farm opened"
+        );
+        let farm = Farm {
+            state: Mutex::new(state),
+            commit: Committer::start(store),
+            wakeup: tokio::sync::Notify::new(),
+            plan,
+            paths,
+            frozen_written: AtomicBool::new(false),
+        };
+        Ok(Arc::new(farm))
+    }
+
+    fn create(store: &SharedStore, paths: &FarmPaths, config: RunConfig) -> Result<RunMeta, CommandError> {
+        let folder = paths
+            .dataset
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| CommandError::input(format!("{}: not a folder path", paths.dataset.display())))?;
+        let meta = RunMeta { version: 1, config, folder };
+        let plan = Plan::new(meta.clone())?;
+        Self::store_new_plan(store, paths, &plan)?;
+        info!(dataset = %paths.dataset.display(), garments = plan.garments.len(), "new run created");
+        Ok(meta)
+    }
+
+    /// Store the meta record and the first record of every task of a new run, in one durable batch: a task
+    /// whose upstream stage is not part of the run is ready at once, the others wait.
+    pub fn store_new_plan(store: &SharedStore, paths: &FarmPaths, plan: &Plan) -> Result<(), CommandError> {
+        let mut writes: Vec<Write> =
+            vec![(META_KEY.to_vec(), Some(serde_json::to_vec(&plan.meta).expect("meta serialises")))];
+        let c = &plan.meta.config;
+        for (_, id) in &plan.tasks {
+            let ready = id.stage.upstream().is_none_or(|u| !c.has(u));
+            let st = if ready { TaskState::Ready { not_before_ms: 0 } } else { TaskState::Waiting };
+            writes.push((super::record::task_key(id), Some(TaskRecord::new(st).encode())));
+        }
+        store.commit(&writes).map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display())))
+    }
+
+    fn lock(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    pub fn config(&self) -> &RunConfig {
+        &self.plan.meta.config
+    }
+
+    fn seen(st: &mut State, worker: &str) {
+        if worker != COORDINATOR_WORKER {
+            st.workers.insert(worker.to_owned(), Instant::now());
+        }
+    }
+
+    /// Try to lease a task now (no waiting). The lease is durable when this returns.
+    pub async fn try_lease(&self, req: &LeaseRequest) -> Result<Option<LeasedTask>, Error> {
+        let (task, ticket) = {
+            let mut st = self.lock();
+            Self::seen(&mut st, &req.worker);
+            let mut writes = Vec::new();
+            let got = st.lease(&req.worker, &req.stages, Instant::now(), &mut writes);
+            let ticket = if writes.is_empty() { self.commit.last() } else { self.commit.submit(writes) };
+            (got.map(|(i, attempt)| self.leased_task(&st, i, attempt)), ticket)
+        };
+        self.commit.wait(ticket).await.map_err(storage)?;
+        Ok(task)
+    }
+
+    fn leased_task(&self, st: &State, i: usize, attempt: u32) -> LeasedTask {
+        let t = &st.tasks[i];
+        let g = &self.plan.garments[t.garment];
+        let mut inputs: Vec<ArtifactEntry> = match t.id.stage.upstream() {
+            Some(up) => match st.find(&TaskId::new(t.id.garment.clone(), up)).map(|u| &st.tasks[u].rec.state) {
+                Ok(TaskState::Done { artifacts, .. }) => artifacts.clone(),
+                _ => Vec::new(),
+            },
+            None => Vec::new(),
+        };
+        if t.id.stage == Stage::Drape {
+            // The drape reads the design, not its pictures.
+            inputs.retain(|a| a.name.as_str() == crate::dataset::layout::SPEC_FILE);
+        }
+        if let (true, Some(body)) = (t.id.stage.is_leased(), &self.plan.body_input) {
+            inputs.push(body.clone());
+        }
+        LeasedTask {
+            at: AttemptRef { task: t.id.clone(), attempt: Attempt(attempt) },
+            seed: stage_seed(g.seed, t.id.stage),
+            config: self.config().stage_config(t.id.stage).clone(),
+            inputs,
+            lease_ms: st.policy.lease.as_millis() as u32,
+        }
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.lock().remaining == 0
+    }
+
+    /// Complete and the final properties file written.
+    pub fn is_finished(&self) -> bool {
+        self.frozen_written.load(Ordering::Acquire)
+    }
+
+    pub(super) fn set_frozen_written(&self) {
+        self.frozen_written.store(true, Ordering::Release);
+        self.wakeup.notify_waiters();
+    }
+
+    pub async fn heartbeat(&self, at: &AttemptRef, worker: &str) -> Result<u32, Error> {
+        let (r, ticket) = {
+            let mut st = self.lock();
+            Self::seen(&mut st, worker);
+            let r = st.heartbeat(at, Instant::now()).map(|_| st.policy.lease.as_millis() as u32);
+            (r, self.commit.last())
+        };
+        self.commit.wait(ticket).await.map_err(storage)?;
+        r
+    }
+
+    /// Whether `at` holds its lease now (for uploads and downloads).
+    pub fn check_current(&self, at: &AttemptRef) -> Result<(), Error> {
+        self.lock().current(at).map(|_| ())
+    }
+
+    /// The local path of input `name` of the attempt `at`, if it is one of its inputs.
+    pub fn input_path(&self, at: &AttemptRef, name: &ArtifactName) -> Result<std::path::PathBuf, Error> {
+        let st = self.lock();
+        let i = st.current(at)?;
+        let task = self.leased_task(&st, i, at.attempt.0);
+        if !task.inputs.iter().any(|a| a.name == *name) {
+            return Err(Error::NotFound(format!("task {}: no input `{name}`", at.task)));
+        }
+        Ok(artifacts::input_path(&self.paths, &at.task.garment, name))
+    }
+
+    /// Accept an attempt: land its files in the dataset folder, then make the state change durable.
+    pub async fn complete(&self, c: Completion) -> Result<bool, Error> {
+        let begin = {
+            let mut st = self.lock();
+            Self::seen(&mut st, &c.worker);
+            st.begin_complete(&c.at)
+        };
+        match begin {
+            Err(e) => {
+                let ticket = self.commit.last();
+                self.commit.wait(ticket).await.map_err(storage)?;
+                return Err(e);
+            }
+            Ok(Begin::Duplicate) => {
+                let ticket = self.commit.last();
+                self.commit.wait(ticket).await.map_err(storage)?;
+                return Ok(true);
+            }
+            Ok(Begin::Proceed) => {}
+        }
+        let (paths, at, list) = (self.paths.clone(), c.at.clone(), c.artifacts.clone());
+        let landed = if list.is_empty() {
+            Ok(())
+        } else {
+            tokio::task::spawn_blocking(move || artifacts::land(&paths, &at, &list))
+                .await
+                .unwrap_or_else(|e| Err(Error::Io(format!("landing task: {e}"))))
+        };
+        let ticket = {
+            let mut st = self.lock();
+            if let Err(e) = landed {
+                st.abort_complete(&c.at);
+                return Err(e);
+            }
+            let mut writes = Vec::new();
+            st.finish_complete(&c.at, c.artifacts, c.stats, Instant::now(), &mut writes)?;
+            if st.remaining == 0 {
+                self.wakeup.notify_waiters();
+            }
+            self.commit.submit(writes)
+        };
+        self.wakeup.notify_waiters();
+        self.commit.wait(ticket).await.map_err(storage)?;
+        artifacts::clear_staging(&self.paths, &c.at.task);
+        Ok(false)
+    }
+
+    pub async fn fail(&self, r: FailReport) -> Result<bool, Error> {
+        let (dead, ticket) = {
+            let mut st = self.lock();
+            Self::seen(&mut st, &r.worker);
+            let mut writes = Vec::new();
+            let dead = st.fail(&r, Instant::now(), &mut writes);
+            (dead, self.commit.submit(writes))
+        };
+        self.wakeup.notify_waiters();
+        self.commit.wait(ticket).await.map_err(storage)?;
+        let dead = dead?;
+        if dead {
+            warn!(task = %r.at.task, attempt = r.at.attempt.0, error = %r.message, "task is a dead letter");
+        }
+        Ok(dead)
+    }
+
+    /// Requeue expired leases and promote tasks whose backoff is over; wakes lease waiters if any is ready.
+    pub fn reap(&self) -> Result<(), Error> {
+        let ticket = {
+            let mut st = self.lock();
+            let now = Instant::now();
+            let mut writes = Vec::new();
+            for (id, attempt, dead) in st.reap(now, &mut writes) {
+                warn!(task = %id, attempt, dead, "lease expired; task requeued");
+            }
+            st.promote_due(now);
+            self.commit.submit(writes)
+        };
+        self.wakeup.notify_waiters();
+        self.commit.wait_blocking(ticket).map_err(storage)
+    }
+
+    /// Sampling, run by the coordinator itself: lease one sample task, draw and write it, complete it.
+    /// Returns false when no sample task is ready.
+    pub fn sample_one(&self) -> Result<bool, Error> {
+        let leased = {
+            let mut st = self.lock();
+            let mut writes = Vec::new();
+            let r = st.lease(COORDINATOR_WORKER, &[Stage::Sample], Instant::now(), &mut writes);
+            r.map(|(i, attempt)| (st.tasks[i].id.clone(), st.tasks[i].garment, attempt))
+        };
+        let Some((id, g, attempt)) = leased else { return Ok(false) };
+        let at = AttemptRef { task: id, attempt: Attempt(attempt) };
+        let started = Instant::now();
+        let result = self.plan.sample(g, &self.paths);
+        let ticket = {
+            let mut st = self.lock();
+            let mut writes = Vec::new();
+            match result {
+                Ok((artifacts, mut stats)) => {
+                    stats.timings.insert(Stage::Sample.time_key().into(), started.elapsed().as_secs_f64());
+                    st.finish_complete(&at, artifacts, stats, Instant::now(), &mut writes)?;
+                }
+                Err(msg) => {
+                    warn!(task = %at.task, error = %msg, "sampling failed");
+                    let r = FailReport {
+                        at: at.clone(),
+                        worker: COORDINATOR_WORKER.into(),
+                        class: gf_task::FailureClass::Permanent,
+                        message: msg,
+                    };
+                    st.fail(&r, Instant::now(), &mut writes)?;
+                }
+            }
+            self.commit.submit(writes)
+        };
+        self.wakeup.notify_waiters();
+        self.commit.wait_blocking(ticket).map_err(storage)?;
+        Ok(true)
+    }
+
+    /// Whether sampling still has work (ready or backing off).
+    pub fn sampling_open(&self) -> bool {
+        self.lock().stage_open(Stage::Sample)
+    }
+
+    /// Run `f` on the state (status, properties), under the lock.
+    pub fn with_state<R>(&self, f: impl FnOnce(&mut State) -> R) -> R {
+        f(&mut self.lock())
+    }
+
+    /// Commit what is queued and stop the commit thread.
+    pub fn close(&self) {
+        self.commit.stop();
+    }
+}

@@ -1,0 +1,219 @@
+//! `garmentfarm run`: the whole pipeline on this machine. An embedded coordinator on loopback (with a fresh
+//! random token) and a local worker with `jobs` slots, the same code as a farm of many machines; re-running
+//! on the same folder resumes from the database beside it.
+
+use super::config::RunConfig;
+use super::core::Farm;
+use super::server::{self, ServeOptions};
+use super::status::{snapshot, TaskList};
+use super::store::SharedStore;
+use super::store_sled::SledStore;
+use super::FarmPaths;
+use crate::CommandError;
+use gf_proto::auth::TokenSet;
+use gf_task::Stage;
+use gf_worker::{ClientOptions, Registry, Shutdown, WorkerOptions};
+use rand::Rng;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tracing::info;
+
+/// Open (or create) the sled store of a run. A run whose coordinator is alive is refused (sled's lock).
+pub fn open_store(paths: &FarmPaths) -> Result<SharedStore, CommandError> {
+    std::fs::create_dir_all(&paths.db).map_err(|e| CommandError::io(&paths.db, e))?;
+    let s = SledStore::open(&paths.store())
+        .map_err(|e| CommandError::Other(anyhow::anyhow!("{e} (is a coordinator of this run still running?)")))?;
+    Ok(Arc::new(s))
+}
+
+/// Whether the store already holds a run.
+pub fn has_run(store: &SharedStore) -> Result<bool, CommandError> {
+    store.get(super::record::META_KEY).map(|m| m.is_some()).map_err(|e| CommandError::Other(anyhow::anyhow!("{e}")))
+}
+
+/// Refuse to start a new run in a folder that holds something: a farm never overwrites data.
+pub fn check_fresh_output(dataset: &Path) -> Result<(), CommandError> {
+    match std::fs::read_dir(dataset).map(|mut rd| rd.next().is_some()) {
+        Ok(true) => Err(CommandError::input(format!(
+            "{}: output folder exists, is not empty and holds no run of ours to resume",
+            dataset.display()
+        ))),
+        Ok(false) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(CommandError::io(dataset, e)),
+    }
+}
+
+/// Open the run at `paths`: resume the stored one, or create one from `config` (the demo config of the
+/// stages in `leased` when none is given).
+pub fn open_farm(paths: &FarmPaths, config: Option<RunConfig>, leased: &[Stage]) -> Result<Arc<Farm>, CommandError> {
+    if paths.dataset.file_name().is_none() {
+        return Err(CommandError::input(format!("{}: give the dataset folder by name", paths.dataset.display())));
+    }
+    let store = open_store(paths)?;
+    let config = if has_run(&store)? {
+        config
+    } else {
+        check_fresh_output(&paths.dataset)?;
+        Some(match config {
+            Some(c) => c,
+            None => RunConfig::demo(leased)?,
+        })
+    };
+    Farm::open(store, paths.clone(), config)
+}
+
+/// A random token for an embedded coordinator (never written anywhere).
+pub fn random_token() -> String {
+    let mut r = rand::thread_rng();
+    (0..32).map(|_| format!("{:x}", r.gen_range(0..16u8))).collect()
+}
+
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Concurrent tasks of the local worker (0 = the number of cores).
+    pub jobs: usize,
+    pub db: Option<std::path::PathBuf>,
+    pub progress: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub garments: u64,
+    pub tasks_done: u64,
+    pub dead: u64,
+    pub skipped: u64,
+    pub seconds: f64,
+}
+
+/// Run (or resume) a dataset on this machine until it is complete.
+pub fn run_local(
+    config: Option<RunConfig>,
+    dataset: &Path,
+    opts: &RunOptions,
+    registry: Registry,
+) -> Result<RunReport, CommandError> {
+    let start = Instant::now();
+    let leased = registry.stages();
+    if let Some(c) = &config {
+        check_executors(c, &leased)?;
+    }
+    let paths = FarmPaths::new(dataset, opts.db.as_deref());
+    let farm = open_farm(&paths, config, &leased)?;
+    check_executors(farm.config(), &leased)?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CommandError::Other(anyhow::anyhow!("tokio runtime: {e}")))?;
+    let jobs =
+        if opts.jobs == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.jobs };
+    let r = rt.block_on(drive(farm.clone(), jobs, opts.progress, registry));
+    rt.shutdown_timeout(Duration::from_secs(5));
+    r?;
+    let s = snapshot(&farm, TaskList::None);
+    Ok(RunReport {
+        garments: s.garments,
+        tasks_done: s.stages.iter().map(|c| c.done).sum(),
+        dead: s.stages.iter().map(|c| c.dead).sum(),
+        skipped: s.stages.iter().map(|c| c.skipped).sum(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn check_executors(c: &RunConfig, leased: &[Stage]) -> Result<(), CommandError> {
+    match c.stages.iter().find(|s| s.is_leased() && !leased.contains(s)) {
+        Some(s) => Err(CommandError::input(format!(
+            "stage `{s}` has no executor in this build; run it on a farm whose workers have it (garmentfarm \
+             coordinator + garmentfarm worker), or leave it out of `stages`"
+        ))),
+        None => Ok(()),
+    }
+}
+
+async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry) -> Result<(), CommandError> {
+    let token = random_token();
+    let tokens = TokenSet::new(Some(token.clone())).map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
+    let listen = "127.0.0.1:0".parse().expect("loopback address");
+    let coord = server::start(farm.clone(), ServeOptions::new(listen, tokens))
+        .await
+        .map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
+    let leased: Vec<Stage> = farm.config().stages.iter().copied().filter(|s| s.is_leased()).collect();
+    let shutdown = Shutdown::default();
+    let worker = if leased.is_empty() {
+        None
+    } else {
+        let mut w = WorkerOptions::new(ClientOptions {
+            url: format!("http://{}", coord.addr),
+            token: Some(token),
+            tls_ca: None,
+            tls_domain: None,
+        });
+        w.jobs = jobs;
+        w.stages = Some(leased);
+        w.worker_id = format!("local-{}", std::process::id());
+        w.poll_wait = Duration::from_secs(2);
+        let db_scratch = farm.paths.db.join("scratch");
+        w.scratch = db_scratch;
+        Some(tokio::spawn(gf_worker::run_worker(w, registry, shutdown.clone())))
+    };
+    let bar = progress_bar(progress);
+    let mut interrupted = false;
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    while !farm.is_finished() {
+        let s = snapshot(&farm, TaskList::None);
+        let (done, total) = s.progress();
+        bar.set_length(total);
+        bar.set_position(done);
+        if let Some(w) = &worker {
+            if w.is_finished() && !farm.is_complete() {
+                break;
+            }
+        }
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+            _ = &mut ctrl_c => {
+                interrupted = true;
+                break;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    shutdown.stop();
+    let worker_result = match worker {
+        Some(w) => Some(w.await),
+        None => None,
+    };
+    coord.stop().await;
+    if interrupted {
+        return Err(CommandError::Other(anyhow::anyhow!(
+            "interrupted; run the same command again to resume where it stopped"
+        )));
+    }
+    match worker_result {
+        Some(Ok(Err(e))) if !farm.is_complete() => Err(CommandError::Other(anyhow::anyhow!("local worker: {e}"))),
+        Some(Err(e)) if !farm.is_complete() => Err(CommandError::Other(anyhow::anyhow!("local worker: {e}"))),
+        _ if !farm.is_finished() => Err(CommandError::Other(anyhow::anyhow!("the run stopped before it was complete"))),
+        _ => {
+            info!(dataset = %farm.paths.dataset.display(), "dataset complete");
+            Ok(())
+        }
+    }
+}
+
+fn progress_bar(show: bool) -> indicatif::ProgressBar {
+    let bar = if show && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::new(0)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} tasks ({per_sec}, eta {eta})",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar
+}

@@ -1,0 +1,406 @@
+//! The farm's state machine in memory: the task DAG, the ready queues, leases with their deadlines, retries
+//! with backoff, dead letters. Every transition updates the task's record and hands back the store writes
+//! that make it durable; `Farm` (core.rs) queues them for group commit under the same lock, so the durable
+//! order is the in-memory order.
+
+use super::record::{task_key, ErrorEntry, TaskRecord, TaskState};
+use super::store::Write;
+use gf_proto::Error;
+use gf_task::{ArtifactEntry, AttemptRef, FailReport, FailureClass, Stage, StageStats, TaskId};
+use rand::Rng;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, VecDeque};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// The worker id the coordinator uses for its own (sampling) leases.
+pub const COORDINATOR_WORKER: &str = "coordinator";
+
+pub fn unix_ms() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as u64).unwrap_or(0)
+}
+
+#[derive(Debug)]
+pub struct Task {
+    pub id: TaskId,
+    pub garment: usize,
+    pub rec: TaskRecord,
+    /// When the current lease lapses (Leased only).
+    pub deadline: Option<Instant>,
+    /// An attempt is being landed: the reaper leaves it alone.
+    pub completing: bool,
+    /// Tasks that read this one's output.
+    pub children: Vec<usize>,
+}
+
+/// Retry and lease policy of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct Policy {
+    pub lease: Duration,
+    pub max_attempts: u32,
+    pub backoff_base_ms: u64,
+    pub backoff_max_ms: u64,
+}
+
+impl Policy {
+    /// Delay before attempt `held + 1`: base * 2^(held-1), capped, times a jitter in [0.5, 1) so that tasks
+    /// failing together do not come back together.
+    fn backoff(&self, held: u32) -> Duration {
+        let exp = self.backoff_base_ms.saturating_mul(1u64 << held.saturating_sub(1).min(30));
+        let ms = exp.min(self.backoff_max_ms) as f64 * rand::thread_rng().gen_range(0.5..1.0);
+        Duration::from_millis(ms as u64)
+    }
+}
+
+/// What `begin_complete` found.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Begin {
+    /// The attempt is current: land its files, then `finish_complete`.
+    Proceed,
+    /// The attempt was already accepted: acknowledge without effect.
+    Duplicate,
+}
+
+#[derive(Debug)]
+pub struct State {
+    pub tasks: Vec<Task>,
+    index: HashMap<TaskId, usize>,
+    ready: BTreeMap<Stage, BTreeSet<usize>>,
+    delayed: BinaryHeap<Reverse<(Instant, usize)>>,
+    leased: BTreeSet<usize>,
+    /// Tasks not yet terminal.
+    pub remaining: usize,
+    /// When tasks finished, over the last minute (throughput).
+    recent: VecDeque<Instant>,
+    /// Last call per worker.
+    pub workers: HashMap<String, Instant>,
+    pub policy: Policy,
+    /// Bumped on every change (the properties writer compares it).
+    pub generation: u64,
+}
+
+impl State {
+    /// Build the state from records (fresh or recovered). `tasks` come in garment order, stages in pipeline
+    /// order; a lease in flight gets a fresh deadline; the coordinator's own sampling leases go back to ready.
+    pub fn new(tasks: Vec<(TaskId, usize, TaskRecord)>, policy: Policy, now: Instant) -> Self {
+        let mut s = State {
+            tasks: Vec::with_capacity(tasks.len()),
+            index: HashMap::with_capacity(tasks.len()),
+            ready: BTreeMap::new(),
+            delayed: BinaryHeap::new(),
+            leased: BTreeSet::new(),
+            remaining: 0,
+            recent: VecDeque::new(),
+            workers: HashMap::new(),
+            policy,
+            generation: 0,
+        };
+        for (id, garment, rec) in tasks {
+            s.index.insert(id.clone(), s.tasks.len());
+            s.tasks.push(Task { id, garment, rec, deadline: None, completing: false, children: Vec::new() });
+        }
+        for i in 0..s.tasks.len() {
+            let id = &s.tasks[i].id;
+            let children: Vec<usize> = Stage::ALL
+                .into_iter()
+                .filter(|st| st.upstream() == Some(id.stage))
+                .filter_map(|st| s.index.get(&TaskId::new(id.garment.clone(), st)).copied())
+                .collect();
+            s.tasks[i].children = children;
+        }
+        let now_ms = unix_ms();
+        for i in 0..s.tasks.len() {
+            let st = s.tasks[i].rec.state.clone();
+            match st {
+                TaskState::Ready { not_before_ms } => {
+                    let wait = Duration::from_millis(not_before_ms.saturating_sub(now_ms));
+                    s.queue(i, now + wait, now);
+                }
+                TaskState::Leased { .. } if s.tasks[i].id.stage == Stage::Sample => {
+                    s.tasks[i].rec.state = TaskState::Ready { not_before_ms: 0 };
+                    s.queue(i, now, now);
+                }
+                TaskState::Leased { .. } => {
+                    s.tasks[i].deadline = Some(now + policy.lease);
+                    s.leased.insert(i);
+                }
+                _ => {}
+            }
+            if !s.tasks[i].rec.state.is_terminal() {
+                s.remaining += 1;
+            }
+        }
+        s
+    }
+
+    pub fn find(&self, id: &TaskId) -> Result<usize, Error> {
+        self.index.get(id).copied().ok_or_else(|| Error::NotFound(format!("no task {id} in this run")))
+    }
+
+    fn put(&self, i: usize, writes: &mut Vec<Write>) {
+        writes.push((task_key(&self.tasks[i].id), Some(self.tasks[i].rec.encode())));
+    }
+
+    fn queue(&mut self, i: usize, at: Instant, now: Instant) {
+        if at <= now {
+            self.ready.entry(self.tasks[i].id.stage).or_default().insert(i);
+        } else {
+            self.delayed.push(Reverse((at, i)));
+        }
+    }
+
+    /// Move tasks whose backoff is over into the ready queues.
+    pub fn promote_due(&mut self, now: Instant) {
+        while let Some(Reverse((at, i))) = self.delayed.peek().copied() {
+            if at > now {
+                break;
+            }
+            self.delayed.pop();
+            if matches!(self.tasks[i].rec.state, TaskState::Ready { .. }) {
+                self.ready.entry(self.tasks[i].id.stage).or_default().insert(i);
+            }
+        }
+    }
+
+    /// When the next delayed task becomes ready.
+    pub fn next_due(&self) -> Option<Instant> {
+        self.delayed.peek().map(|Reverse((at, _))| *at)
+    }
+
+    fn finish(&mut self, i: usize, now: Instant) {
+        self.remaining -= 1;
+        if matches!(self.tasks[i].rec.state, TaskState::Done { .. }) {
+            self.recent.push_back(now);
+        }
+    }
+
+    /// Mark `i` and everything downstream of it as skipped (upstream failed or delivered nothing).
+    fn skip_downstream(&mut self, i: usize, writes: &mut Vec<Write>, now: Instant) {
+        for c in self.tasks[i].children.clone() {
+            if self.tasks[c].rec.state.is_terminal() {
+                continue;
+            }
+            self.ready.entry(self.tasks[c].id.stage).or_default().remove(&c);
+            self.tasks[c].rec.state = TaskState::Skipped;
+            self.finish(c, now);
+            self.put(c, writes);
+            self.skip_downstream(c, writes, now);
+        }
+    }
+
+    /// Lease the first ready task of the given stages, later stages first (finish garments before starting
+    /// new ones). Returns the attempt handed out.
+    pub fn lease(
+        &mut self,
+        worker: &str,
+        stages: &[Stage],
+        now: Instant,
+        writes: &mut Vec<Write>,
+    ) -> Option<(usize, u32)> {
+        self.promote_due(now);
+        let mut order: Vec<Stage> = stages.to_vec();
+        order.sort_by(|a, b| b.cmp(a));
+        for st in order {
+            let Some(i) = self.ready.get_mut(&st).and_then(|q| q.pop_first()) else { continue };
+            let attempt = self.tasks[i].rec.attempts + 1;
+            let t = &mut self.tasks[i];
+            t.rec.attempts = attempt;
+            t.rec.state = TaskState::Leased { attempt, worker: worker.to_owned() };
+            t.deadline = Some(now + self.policy.lease);
+            t.completing = false;
+            self.leased.insert(i);
+            self.generation += 1;
+            // The coordinator's own sampling leases are not stored: after a crash they are simply ready again.
+            if st != Stage::Sample {
+                self.put(i, writes);
+            }
+            return Some((i, attempt));
+        }
+        None
+    }
+
+    fn stale(&self, i: usize, attempt: u32) -> Error {
+        let t = &self.tasks[i];
+        let current = match &t.rec.state {
+            TaskState::Leased { attempt: a, .. } => format!("attempt {a} holds the lease"),
+            TaskState::Done { attempt: a, .. } => format!("attempt {a} was accepted"),
+            other => format!("the task is {}", other.name()),
+        };
+        Error::StaleAttempt { task: t.id.to_string(), attempt, current }
+    }
+
+    /// Index of the task if `at` holds its lease now.
+    pub fn current(&self, at: &AttemptRef) -> Result<usize, Error> {
+        let i = self.find(&at.task)?;
+        match &self.tasks[i].rec.state {
+            TaskState::Leased { attempt, .. } if *attempt == at.attempt.0 => Ok(i),
+            _ => Err(self.stale(i, at.attempt.0)),
+        }
+    }
+
+    pub fn heartbeat(&mut self, at: &AttemptRef, now: Instant) -> Result<(), Error> {
+        let i = self.current(at)?;
+        self.tasks[i].deadline = Some(now + self.policy.lease);
+        Ok(())
+    }
+
+    pub fn begin_complete(&mut self, at: &AttemptRef) -> Result<Begin, Error> {
+        let i = self.find(&at.task)?;
+        match &self.tasks[i].rec.state {
+            TaskState::Done { attempt, .. } if *attempt == at.attempt.0 => Ok(Begin::Duplicate),
+            TaskState::Leased { attempt, .. } if *attempt == at.attempt.0 => {
+                if self.tasks[i].completing {
+                    return Err(Error::Busy(format!("task {}: attempt {attempt} is being completed", at.task)));
+                }
+                self.tasks[i].completing = true;
+                Ok(Begin::Proceed)
+            }
+            _ => Err(self.stale(i, at.attempt.0)),
+        }
+    }
+
+    /// Landing failed: the attempt keeps its lease and may try again.
+    pub fn abort_complete(&mut self, at: &AttemptRef) {
+        if let Ok(i) = self.current(at) {
+            self.tasks[i].completing = false;
+        }
+    }
+
+    /// Accept attempt `at` with its files and stats; release (or skip) the downstream tasks.
+    pub fn finish_complete(
+        &mut self,
+        at: &AttemptRef,
+        artifacts: Vec<ArtifactEntry>,
+        stats: StageStats,
+        now: Instant,
+        writes: &mut Vec<Write>,
+    ) -> Result<(), Error> {
+        let i = self.current(at)?;
+        let garment = self.tasks[i].id.garment.clone();
+        // What the children need: a design (sample) or a draped mesh (drape); a failure to load the
+        // pattern means nothing downstream runs (SPEC B.7.4).
+        let feeds_children = match at.task.stage {
+            Stage::Sample => !stats.fails.iter().any(|f| f == "sampling"),
+            Stage::Drape => {
+                let mesh = format!("{garment}_sim.obj");
+                artifacts.iter().any(|a| a.name.as_str() == mesh) && !stats.fails.iter().any(|f| f == "pattern_loading")
+            }
+            Stage::Scan | Stage::Render => true,
+        };
+        let t = &mut self.tasks[i];
+        t.rec.state = TaskState::Done { attempt: at.attempt.0, artifacts, stats };
+        t.deadline = None;
+        t.completing = false;
+        self.leased.remove(&i);
+        self.finish(i, now);
+        self.put(i, writes);
+        if feeds_children {
+            for c in self.tasks[i].children.clone() {
+                if matches!(self.tasks[c].rec.state, TaskState::Waiting) {
+                    self.tasks[c].rec.state = TaskState::Ready { not_before_ms: 0 };
+                    self.queue(c, now, now);
+                    self.put(c, writes);
+                }
+            }
+        } else {
+            self.skip_downstream(i, writes, now);
+        }
+        self.generation += 1;
+        Ok(())
+    }
+
+    /// Record a failed attempt and requeue (with backoff) or dead-letter the task. Returns whether it is dead.
+    fn fail_at(
+        &mut self,
+        i: usize,
+        entry: ErrorEntry,
+        class: FailureClass,
+        now: Instant,
+        writes: &mut Vec<Write>,
+    ) -> bool {
+        let policy = self.policy;
+        let t = &mut self.tasks[i];
+        t.deadline = None;
+        t.completing = false;
+        t.rec.errors.push(entry);
+        self.leased.remove(&i);
+        let dead = match class {
+            FailureClass::Abandoned => false,
+            FailureClass::Permanent => true,
+            FailureClass::Retryable => {
+                t.rec.held += 1;
+                t.rec.held >= policy.max_attempts
+            }
+        };
+        if dead {
+            t.rec.state = TaskState::Dead;
+            self.finish(i, now);
+            self.put(i, writes);
+            self.skip_downstream(i, writes, now);
+        } else {
+            let wait = if class == FailureClass::Abandoned { Duration::ZERO } else { policy.backoff(t.rec.held) };
+            t.rec.state = TaskState::Ready {
+                not_before_ms: if wait.is_zero() { 0 } else { unix_ms() + wait.as_millis() as u64 },
+            };
+            self.queue(i, now + wait, now);
+            self.put(i, writes);
+        }
+        self.generation += 1;
+        dead
+    }
+
+    pub fn fail(&mut self, r: &FailReport, now: Instant, writes: &mut Vec<Write>) -> Result<bool, Error> {
+        let i = self.current(&r.at)?;
+        if self.tasks[i].completing {
+            return Err(Error::Busy(format!("task {}: attempt {} is being completed", r.at.task, r.at.attempt)));
+        }
+        let entry = ErrorEntry {
+            attempt: r.at.attempt.0,
+            class: r.class.as_str().to_owned(),
+            message: r.message.clone(),
+            worker: r.worker.clone(),
+        };
+        Ok(self.fail_at(i, entry, r.class, now, writes))
+    }
+
+    /// Requeue every lease past its deadline (an expired lease counts as a failed attempt).
+    pub fn reap(&mut self, now: Instant, writes: &mut Vec<Write>) -> Vec<(TaskId, u32, bool)> {
+        let expired: Vec<usize> = self
+            .leased
+            .iter()
+            .copied()
+            .filter(|&i| !self.tasks[i].completing && self.tasks[i].deadline.is_some_and(|d| d <= now))
+            .collect();
+        let mut out = Vec::new();
+        for i in expired {
+            let TaskState::Leased { attempt, worker } = self.tasks[i].rec.state.clone() else { continue };
+            let entry = ErrorEntry {
+                attempt,
+                class: "expired".into(),
+                message: "lease expired without heartbeat".into(),
+                worker,
+            };
+            let dead = self.fail_at(i, entry, FailureClass::Retryable, now, writes);
+            out.push((self.tasks[i].id.clone(), attempt, dead));
+        }
+        out
+    }
+
+    /// Tasks finished per second over the last minute.
+    pub fn throughput(&mut self, now: Instant) -> f64 {
+        while self.recent.front().is_some_and(|t| now.duration_since(*t) > Duration::from_secs(60)) {
+            self.recent.pop_front();
+        }
+        match self.recent.front() {
+            Some(first) if self.recent.len() >= 2 => {
+                let span = now.duration_since(*first).as_secs_f64().max(1.0);
+                self.recent.len() as f64 / span
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Whether any task of `stage` is still to do.
+    pub fn stage_open(&self, stage: Stage) -> bool {
+        self.tasks.iter().any(|t| t.id.stage == stage && !t.rec.state.is_terminal())
+    }
+}

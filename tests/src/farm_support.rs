@@ -1,0 +1,224 @@
+//! Support of the farm tests: a deterministic test executor for the leased stages (a test double: it writes
+//! files derived from its inputs and seed, and sleeps `GF_TEST_SLEEP_MS` so that kills land mid-task), and
+//! helpers to run coordinator and worker processes on loopback, bounded in time.
+
+use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskInput};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+fn fnv(h: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(h, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// A stand-in for the real drape / scan / render: output bytes are a pure function of the input bytes and
+/// the seed, so datasets can be compared byte for byte across runs.
+#[derive(Debug)]
+pub struct TestStage(pub Stage);
+
+impl StageExecutor for TestStage {
+    fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
+        let started = Instant::now();
+        let sleep_ms: u64 = std::env::var("GF_TEST_SLEEP_MS").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+        while started.elapsed() < Duration::from_millis(sleep_ms) {
+            std::thread::sleep(Duration::from_millis(20));
+            progress();
+        }
+        let mut h = fnv(0xcbf2_9ce4_8422_2325, &task.seed.to_le_bytes());
+        for (name, path) in &task.inputs {
+            let bytes = std::fs::read(path).map_err(|e| StageFailure::retryable(format!("{}: {e}", path.display())))?;
+            h = fnv(fnv(h, name.as_bytes()), &bytes);
+        }
+        let g = &task.garment;
+        let write = |name: String, text: String| -> Result<String, StageFailure> {
+            std::fs::write(scratch.join(&name), text).map_err(|e| StageFailure::retryable(e.to_string()))?;
+            Ok(name)
+        };
+        let mut stats = StageStats::default();
+        let files = match self.0 {
+            Stage::Drape => {
+                if h.is_multiple_of(4) {
+                    stats.fails.push("static_equilibrium".into());
+                }
+                stats.values.insert("fin_frame".into(), (h % 500).into());
+                vec![
+                    write(
+                        format!("{g}_sim.obj"),
+                        format!("# test drape of {g}\n# {h:016x}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+                    )?,
+                    write(format!("{g}_sim_segmentation.txt"), "front\nfront\nstitch\n".into())?,
+                ]
+            }
+            Stage::Scan => {
+                stats.values.insert("faces_removed".into(), (h % 7).into());
+                vec![write(format!("{g}_scan_imitation.obj"), format!("# test scan of {g}\n# {h:016x}\n"))?]
+            }
+            Stage::Render => vec![
+                write(format!("{g}_camera_front.png"), format!("front {h:016x}"))?,
+                write(format!("{g}_camera_back.png"), format!("back {h:016x}"))?,
+            ],
+            Stage::Sample => return Err(StageFailure::permanent("sampling runs in the coordinator")),
+        };
+        Ok(StageOutput { files, stats })
+    }
+}
+
+/// Make the test executors part of `gf_worker::executors()` in this process.
+pub fn register_test_executors() {
+    for s in [Stage::Drape, Stage::Scan, Stage::Render] {
+        gf_worker::register_global(s, Arc::new(TestStage(s)));
+    }
+}
+
+/// A child process that is killed when dropped (a test never leaves processes behind).
+#[derive(Debug)]
+pub struct Proc {
+    pub child: Child,
+    pub log: PathBuf,
+}
+
+impl Proc {
+    /// Start `exe args` with JSON logs to `log` and extra environment.
+    pub fn start(exe: &Path, args: &[String], log: &Path, env: &[(&str, String)]) -> Proc {
+        if let Some(d) = log.parent() {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        let f = std::fs::File::create(log).unwrap();
+        let mut c = Command::new(exe);
+        c.args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::from(f));
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        Proc { child: c.spawn().unwrap_or_else(|e| panic!("{}: {e}", exe.display())), log: log.to_owned() }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Send a signal by name (`KILL`, `STOP`, `CONT`, `TERM`) with kill(1).
+    pub fn signal(&self, sig: &str) {
+        let st = Command::new("kill").arg(format!("-{sig}")).arg(self.pid().to_string()).status().unwrap();
+        assert!(st.success(), "kill -{sig} {}", self.pid());
+    }
+
+    /// Wait for the exit, at most `limit`; panics (after killing) when it does not come.
+    pub fn wait(&mut self, limit: Duration) -> std::process::ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return s;
+            }
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                panic!("process {} did not exit within {limit:?}; log:\n{}", self.pid(), self.log_text());
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// The JSON log lines whose message is `message`.
+    pub fn events(&self, message: &str) -> Vec<Value> {
+        self.log_text()
+            .lines()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+            .filter(|v| v["fields"]["message"] == message)
+            .collect()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = Command::new("kill").arg("-CONT").arg(self.child.id().to_string()).status();
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Poll `f` every 50 ms until it returns `Some`, at most `limit` (then panic with `what`).
+pub fn wait_for<T>(what: &str, limit: Duration, mut f: impl FnMut() -> Option<T>) -> T {
+    let start = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(start.elapsed() < limit, "timed out after {limit:?} waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Write a dataset config and a token file into `dir`; returns their paths.
+pub fn write_run_files(dir: &Path, config: &Value) -> (PathBuf, PathBuf) {
+    std::fs::create_dir_all(dir).unwrap();
+    let c = dir.join("config.json");
+    std::fs::write(&c, serde_json::to_string_pretty(config).unwrap()).unwrap();
+    let t = dir.join("token");
+    std::fs::write(&t, "test-token-0123456789abcdef\n").unwrap();
+    (c, t)
+}
+
+/// The arguments of a coordinator on an ephemeral loopback port that writes its address to `addr_file`.
+pub fn coordinator_args(config: &Path, data: &Path, token: &Path, addr_file: &Path, listen: &str) -> Vec<String> {
+    [
+        "--log-format",
+        "json",
+        "coordinator",
+        "--config",
+        &config.display().to_string(),
+        "--data",
+        &data.display().to_string(),
+        "--listen",
+        listen,
+        "--token-file",
+        &token.display().to_string(),
+        "--addr-file",
+        &addr_file.display().to_string(),
+        "--sample-threads",
+        "2",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+/// The arguments of a worker of `addr` with id `id`.
+pub fn worker_args(addr: &str, token: &Path, id: &str, scratch: &Path) -> Vec<String> {
+    [
+        "--log-format",
+        "json",
+        "worker",
+        "--coordinator",
+        &format!("http://{addr}"),
+        "--token-file",
+        &token.display().to_string(),
+        "--jobs",
+        "1",
+        "--worker-id",
+        id,
+        "--scratch",
+        &scratch.display().to_string(),
+        "--give-up-after",
+        "30",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+/// Wait until a coordinator wrote its address file.
+pub fn read_addr(addr_file: &Path, coord: &mut Proc) -> String {
+    wait_for("the coordinator's address", Duration::from_secs(60), || {
+        if let Ok(Some(s)) = coord.child.try_wait() {
+            panic!("coordinator exited ({s}):\n{}", coord.log_text());
+        }
+        std::fs::read_to_string(addr_file).ok().map(|s| s.trim().to_owned()).filter(|s| !s.is_empty())
+    })
+}

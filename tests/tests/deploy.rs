@@ -1,0 +1,308 @@
+//! The deploy files (`deploy/`): every YAML file parses, every shell script passes `bash -n` (and shellcheck
+//! when it is installed), the systemd units pass `systemd-analyze verify` when it is available, every flag
+//! they use exists, and a coordinator with two workers started exactly as the systemd units and as the Slurm
+//! scripts start them (the same command lines, on loopback) makes a small dataset.
+
+use gf_tests::farm_support::{wait_for, write_run_files, Proc};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_garmentfarm-testbin");
+const LIMIT: Duration = Duration::from_secs(240);
+/// Where the units expect the binary; the tests put the test binary there instead.
+const INSTALLED: &str = "/usr/local/bin/garmentfarm";
+
+fn deploy() -> PathBuf {
+    gf_tests::root().join("deploy")
+}
+
+fn files(ext: &[&str]) -> Vec<PathBuf> {
+    fn walk(d: &Path, ext: &[&str], out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p, ext, out);
+            } else if ext.iter().any(|x| p.to_string_lossy().ends_with(x)) {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&deploy(), ext, &mut out);
+    out.sort();
+    out
+}
+
+fn have(tool: &str) -> bool {
+    Command::new(tool).arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn every_yaml_file_parses() {
+    let yamls = files(&[".yaml", ".yml"]);
+    assert!(yamls.len() >= 4, "{yamls:?}");
+    for f in yamls {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let mut docs = 0;
+        for doc in serde_yaml::Deserializer::from_str(&text) {
+            let v: serde_yaml::Value = <serde_yaml::Value as serde::Deserialize>::deserialize(doc)
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(
+                v.get("apiVersion").is_some() && v.get("kind").is_some(),
+                "{}: a manifest needs apiVersion and kind",
+                f.display()
+            );
+            docs += 1;
+        }
+        assert!(docs >= 1, "{}: empty", f.display());
+    }
+    // The dataset config embedded in the ConfigMap is a valid config.
+    let cm: serde_yaml::Value =
+        serde_yaml::from_str(&std::fs::read_to_string(deploy().join("kubernetes/config.yaml")).unwrap()).unwrap();
+    let text = cm["data"]["dataset.json"].as_str().unwrap();
+    let v: serde_json::Value = serde_json::from_str(text).unwrap();
+    garmentfarm::farm::config::RunConfig::from_value(&v, "config.yaml", Path::new(".")).unwrap();
+}
+
+#[test]
+fn every_shell_script_passes_bash_n_and_shellcheck_when_installed() {
+    let scripts = files(&[".sh", ".sbatch"]);
+    assert!(scripts.len() >= 2, "{scripts:?}");
+    let shellcheck = have("shellcheck");
+    for s in &scripts {
+        let o = Command::new("bash").arg("-n").arg(s).output().unwrap();
+        assert!(o.status.success(), "bash -n {}: {}", s.display(), String::from_utf8_lossy(&o.stderr));
+        if shellcheck {
+            let o = Command::new("shellcheck").arg("-s").arg("bash").arg(s).output().unwrap();
+            assert!(o.status.success(), "shellcheck {}:\n{}", s.display(), String::from_utf8_lossy(&o.stdout));
+        }
+    }
+    if !shellcheck {
+        eprintln!("shellcheck not installed: only bash -n ran");
+    }
+}
+
+#[test]
+fn systemd_units_verify_when_systemd_analyze_is_available() {
+    if !have("systemd-analyze") {
+        eprintln!("systemd-analyze not available: skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut names = Vec::new();
+    for u in files(&[".service"]) {
+        let text = std::fs::read_to_string(&u).unwrap().replace(INSTALLED, BIN);
+        let name = u.file_name().unwrap().to_string_lossy().replace("@.service", "@1.service");
+        std::fs::write(dir.path().join(&name), text).unwrap();
+        names.push(dir.path().join(name));
+    }
+    let o = Command::new("systemd-analyze").arg("verify").args(&names).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    // Users and credentials of the target machine do not exist here; anything else is a defect of the unit.
+    let real: Vec<&str> =
+        err.lines().filter(|l| !l.contains("garmentfarm") || l.contains("Unknown") || l.contains("nvalid")).collect();
+    assert!(o.status.success() && real.is_empty(), "systemd-analyze verify:\n{err}");
+}
+
+/// `ExecStart=` of a unit, as words.
+fn exec_start(unit: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(deploy().join("systemd").join(unit)).unwrap();
+    let line = text.lines().find_map(|l| l.strip_prefix("ExecStart=")).expect("ExecStart");
+    line.split_whitespace().map(str::to_owned).collect()
+}
+
+/// Expand `${VAR}` and the specifiers `%i`, `%H` as systemd does for these units.
+fn expand(word: &str, env: &BTreeMap<String, String>, instance: &str) -> String {
+    let mut w = word.replace("%i", instance).replace("%H", "testhost");
+    for (k, v) in env {
+        w = w.replace(&format!("${{{k}}}"), v);
+    }
+    assert!(!w.contains("${"), "unexpanded variable in `{word}`");
+    if w == INSTALLED {
+        BIN.to_owned()
+    } else {
+        w
+    }
+}
+
+fn env_file() -> BTreeMap<String, String> {
+    let text = std::fs::read_to_string(deploy().join("systemd/garmentfarm.env")).unwrap();
+    text.lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(|l| {
+            let (k, v) = l.split_once('=').unwrap();
+            (k.to_owned(), v.to_owned())
+        })
+        .collect()
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+fn small_config() -> serde_json::Value {
+    json!({
+        "seed": 4,
+        "templates": [{"builtin": "tee_basic", "count": 2}, {"builtin": "pants_wide", "count": 2}],
+        "stages": ["sample", "drape", "scan", "render"],
+        "lease_seconds": 5,
+    })
+}
+
+fn assert_complete(data: &Path) {
+    let props: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data.join("dataset_properties.json")).unwrap()).unwrap();
+    assert_eq!(props["frozen"], true);
+    assert_eq!(props["size"], 4);
+    let rendered = std::fs::read_dir(data)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_dir())
+        .filter(|e| {
+            std::fs::read_dir(e.path())
+                .unwrap()
+                .flatten()
+                .any(|f| f.file_name().to_string_lossy().ends_with("_camera_front.png"))
+        })
+        .count();
+    assert_eq!(rendered, 4, "every garment went through every stage");
+}
+
+#[test]
+fn the_systemd_units_start_a_farm_that_makes_a_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(&d.join("etc"), &small_config());
+    let creds = d.join("credentials");
+    std::fs::create_dir_all(&creds).unwrap();
+    std::fs::copy(&token, creds.join("token")).unwrap();
+    let port = free_port();
+    let data = d.join("lib").join("dataset");
+    let mut env = env_file();
+    // The values of this machine: loopback, scratch folders; the units' command lines are unchanged.
+    env.insert("GARMENTFARM_CONFIG".into(), cfg.display().to_string());
+    env.insert("GARMENTFARM_DATA".into(), data.display().to_string());
+    env.insert("GARMENTFARM_LISTEN".into(), format!("127.0.0.1:{port}"));
+    env.insert("GARMENTFARM_COORDINATOR".into(), format!("http://127.0.0.1:{port}"));
+    env.insert("GARMENTFARM_JOBS".into(), "1".into());
+    env.insert("CREDENTIALS_DIRECTORY".into(), creds.display().to_string());
+    let words: Vec<String> =
+        exec_start("garmentfarm-coordinator.service").iter().map(|w| expand(w, &env, "")).collect();
+    let mut coord = Proc::start(Path::new(&words[0]), &words[1..], &d.join("coordinator.log"), &[]);
+    let mut workers: Vec<Proc> = ["1", "2"]
+        .iter()
+        .map(|i| {
+            // systemd sets CACHE_DIRECTORY for CacheDirectory=; here it is a scratch folder per instance.
+            let mut env = env.clone();
+            env.insert("CACHE_DIRECTORY".into(), d.join(format!("cache-{i}")).display().to_string());
+            let words: Vec<String> =
+                exec_start("garmentfarm-worker@.service").iter().map(|w| expand(w, &env, i)).collect();
+            Proc::start(
+                Path::new(&words[0]),
+                &words[1..],
+                &d.join(format!("worker-{i}.log")),
+                &[("GF_TEST_SLEEP_MS", "50".into())],
+            )
+        })
+        .collect();
+    for w in &mut workers {
+        let st = w.wait(LIMIT);
+        assert!(st.success(), "worker:\n{}", w.log_text());
+    }
+    wait_for("the dataset to be frozen", LIMIT, || {
+        std::fs::read_to_string(data.join("dataset_properties.json"))
+            .ok()
+            .filter(|t| t.contains("\"frozen\": true"))
+            .map(|_| ())
+    });
+    coord.signal("TERM");
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    assert_complete(&data);
+}
+
+#[test]
+fn the_slurm_scripts_start_a_farm_that_makes_a_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, _) = write_run_files(&d.join("etc"), &small_config());
+    let shared = d.join("shared");
+    let data = d.join("dataset");
+    let port = free_port();
+    fn with_common<'a>(shared: &Path, extra: &[(&'a str, String)]) -> Vec<(&'a str, String)> {
+        let mut e = vec![
+            ("GARMENTFARM_BIN", BIN.to_owned()),
+            ("GARMENTFARM_SHARED", shared.display().to_string()),
+            ("GF_TEST_SLEEP_MS", "50".to_owned()),
+        ];
+        e.extend_from_slice(extra);
+        e
+    }
+    let common = |extra: &[(&'static str, String)]| with_common(&shared, extra);
+    let script = |name: &str| deploy().join("slurm").join(name).display().to_string();
+    let mut coord = Proc::start(
+        Path::new("bash"),
+        &[script("coordinator.sh")],
+        &d.join("coordinator.log"),
+        &common(&[
+            ("GARMENTFARM_CONFIG", cfg.display().to_string()),
+            ("GARMENTFARM_DATA", data.display().to_string()),
+            ("GARMENTFARM_PORT", port.to_string()),
+            ("GARMENTFARM_LISTEN_HOST", "127.0.0.1".into()),
+            ("GARMENTFARM_ADVERTISE", "127.0.0.1".into()),
+        ]),
+    );
+    wait_for("coordinator.url", LIMIT, || shared.join("coordinator.url").exists().then_some(()));
+    let mut workers: Vec<Proc> = ["1", "2"]
+        .iter()
+        .map(|i| {
+            Proc::start(
+                Path::new("bash"),
+                &[script("workers.sbatch")],
+                &d.join(format!("worker-{i}.log")),
+                &common(&[
+                    ("SLURM_JOB_ID", "77".into()),
+                    ("SLURM_ARRAY_JOB_ID", "77".into()),
+                    ("SLURM_ARRAY_TASK_ID", (*i).into()),
+                    ("SLURM_CPUS_PER_TASK", "1".into()),
+                    ("TMPDIR", d.display().to_string()),
+                ]),
+            )
+        })
+        .collect();
+    for w in &mut workers {
+        assert!(w.wait(LIMIT).success(), "worker:\n{}", w.log_text());
+    }
+    assert!(coord.wait(LIMIT).success(), "coordinator (exits when done):\n{}", coord.log_text());
+    assert_complete(&data);
+    assert!(workers.iter().all(|w| !w.events("completion acknowledged").is_empty()), "both workers took part");
+}
+
+#[test]
+fn every_flag_the_deploy_files_use_exists() {
+    let help = |sub: &str| {
+        let o = Command::new(BIN).args([sub, "--help"]).output().unwrap();
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let (coord, worker) = (help("coordinator"), help("worker"));
+    for f in files(&[".service", ".sh", ".sbatch", ".yaml"]) {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let sub_help = if f.file_name().unwrap().to_string_lossy().contains("worker") { &worker } else { &coord };
+        for word in text.split(|c: char| c.is_whitespace() || c == '"') {
+            let Some(flag) = word.strip_prefix("--") else { continue };
+            let flag: String = flag.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '-').collect();
+            if !flag.starts_with(|c: char| c.is_ascii_alphanumeric())
+                || flag == "log-format"
+                || f.extension().is_some_and(|e| e == "sbatch") && text.contains(&format!("#SBATCH --{flag}"))
+            {
+                continue;
+            }
+            if ["export", "from-literal", "replicas", "now", "release"].contains(&flag.as_str()) {
+                continue; // sbatch, kubectl, systemctl and cargo flags in comments
+            }
+            assert!(sub_help.contains(&format!("--{flag}")), "{}: --{flag} is not a garmentfarm flag", f.display());
+        }
+    }
+}

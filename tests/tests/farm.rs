@@ -1,0 +1,287 @@
+//! The farm end to end, in processes on loopback: a coordinator and pull workers (`garmentfarm-testbin`, the
+//! real main with deterministic test executors) make a small dataset; a worker killed mid-task has its task
+//! re-leased and completed once; a worker stopped past its lease is rejected when it comes back; 1 and 3
+//! workers and a killed-and-resumed `run` give the same bytes as an uninterrupted `run`.
+
+use garmentfarm::farm::core::Farm;
+use garmentfarm::farm::crash::{dataset_tree, tree_difference};
+use garmentfarm::farm::record::TaskState;
+use garmentfarm::farm::FarmPaths;
+use gf_tests::farm_support::{coordinator_args, read_addr, wait_for, worker_args, write_run_files, Proc};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_garmentfarm-testbin");
+/// Every wait of these tests is bounded by this (a loaded 2-core machine is slow, never stuck).
+const LIMIT: Duration = Duration::from_secs(240);
+
+fn bin() -> PathBuf {
+    PathBuf::from(BIN)
+}
+
+fn config() -> Value {
+    config_with_lease(2.0)
+}
+
+fn config_with_lease(lease_seconds: f64) -> Value {
+    json!({
+        "seed": 11,
+        "templates": [{"builtin": "tee_basic", "count": 3}, {"builtin": "skirt_flared", "count": 3}],
+        "stages": ["sample", "drape", "scan", "render"],
+        "lease_seconds": lease_seconds,
+        "max_attempts": 50,
+        "backoff_seconds": {"base": 0.05, "max": 0.3},
+    })
+}
+
+/// An uninterrupted `run --jobs 1` of `config` into `<dir>/ds`.
+fn reference(dir: &Path, config: &Path) -> PathBuf {
+    let out = dir.join("ds");
+    let args: Vec<String> =
+        ["run", "--quiet", "--jobs", "1", &config.display().to_string(), "-o", &out.display().to_string()]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    let mut p = Proc::start(&bin(), &args, &dir.join("run.log"), &[]);
+    let st = p.wait(LIMIT);
+    assert!(st.success(), "reference run failed:\n{}", p.log_text());
+    out
+}
+
+fn assert_same_dataset(a: &Path, b: &Path) {
+    let (ta, tb) = (dataset_tree(a).unwrap(), dataset_tree(b).unwrap());
+    assert!(ta.len() > 6 * 6, "a dataset of 6 garments has files for every stage ({} files)", ta.len());
+    if let Some(d) = tree_difference(&ta, &tb) {
+        panic!("{} and {} differ: {d}", a.display(), b.display());
+    }
+}
+
+/// (task, attempt) of a worker's events with this message.
+fn task_events(p: &Proc, message: &str) -> Vec<(String, u32)> {
+    p.events(message)
+        .iter()
+        .filter_map(|v| Some((v["span"]["task"].as_str()?.to_owned(), v["span"]["attempt"].as_u64()? as u32)))
+        .collect()
+}
+
+/// Open a finished run's store and return (state, error classes and workers) of a task.
+fn task_record(data: &Path, task: &str) -> (TaskState, Vec<(String, String)>) {
+    let store = garmentfarm::farm::run::open_store(&FarmPaths::new(data, None)).unwrap();
+    let farm = Farm::inspect(store, FarmPaths::new(data, None)).unwrap();
+    let r = farm.with_state(|st| {
+        let t = st.tasks.iter().find(|t| t.id.to_string() == task).expect("task of the run");
+        (t.rec.state.clone(), t.rec.errors.iter().map(|e| (e.class.clone(), e.worker.clone())).collect())
+    });
+    farm.close();
+    r
+}
+
+fn all_done(data: &Path) {
+    let store = garmentfarm::farm::run::open_store(&FarmPaths::new(data, None)).unwrap();
+    let farm = Farm::inspect(store, FarmPaths::new(data, None)).unwrap();
+    assert!(farm.is_complete());
+    farm.close();
+}
+
+#[test]
+fn two_workers_make_the_dataset_and_a_killed_workers_task_is_redone_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(d, &config());
+    let want = reference(&d.join("ref"), &cfg);
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut args = coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0");
+    args.push("--exit-when-done".into());
+    let mut coord = Proc::start(&bin(), &args, &d.join("coordinator.log"), &[]);
+    let addr = read_addr(&addr_file, &mut coord);
+    // A is slow, so it is surely mid-task when killed; B does the rest.
+    let mut a = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "A", &d.join("sa")),
+        &d.join("a.log"),
+        &[("GF_TEST_SLEEP_MS", "5000".into())],
+    );
+    let (task, attempt) = wait_for("worker A to lease a task", LIMIT, || task_events(&a, "leased").into_iter().next());
+    let mut b = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "B", &d.join("sb")),
+        &d.join("b.log"),
+        &[("GF_TEST_SLEEP_MS", "50".into())],
+    );
+    a.signal("KILL");
+    a.wait(LIMIT);
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    all_done(&data);
+    // The killed attempt expired and the task was completed once, by B, with a later attempt.
+    let (state, errors) = task_record(&data, &task);
+    let TaskState::Done { attempt: accepted, .. } = state else { panic!("{task} is {state:?}") };
+    assert!(accepted > attempt, "{task}: accepted attempt {accepted} after killed attempt {attempt}");
+    assert!(errors.contains(&("expired".to_owned(), "A".to_owned())), "{errors:?}");
+    let acks: Vec<u32> =
+        task_events(&b, "completion acknowledged").into_iter().filter(|(t, _)| *t == task).map(|(_, a)| a).collect();
+    assert_eq!(acks, vec![accepted], "B acknowledged {task} once, as the accepted attempt");
+    assert!(task_events(&a, "completion acknowledged").iter().all(|(t, _)| *t != task));
+    assert_same_dataset(&want, &data);
+}
+
+#[test]
+fn a_worker_stopped_past_its_lease_is_rejected_when_it_comes_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(d, &config());
+    let want = reference(&d.join("ref"), &cfg);
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut coord = Proc::start(
+        &bin(),
+        &coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0"),
+        &d.join("coordinator.log"),
+        &[],
+    );
+    let addr = read_addr(&addr_file, &mut coord);
+    let mut a = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "A", &d.join("sa")),
+        &d.join("a.log"),
+        &[("GF_TEST_SLEEP_MS", "3000".into())],
+    );
+    let (task, attempt) = wait_for("worker A to lease a task", LIMIT, || task_events(&a, "leased").into_iter().next());
+    a.signal("STOP");
+    let mut b = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "B", &d.join("sb")),
+        &d.join("b.log"),
+        &[("GF_TEST_SLEEP_MS", "50".into())],
+    );
+    // B takes the task over once A's lease lapses, and completes it.
+    let accepted = wait_for("B to complete A's task", LIMIT, || {
+        task_events(&b, "completion acknowledged").into_iter().find(|(t, _)| *t == task).map(|(_, at)| at)
+    });
+    assert!(accepted > attempt);
+    a.signal("CONT");
+    // A comes back with its stale attempt: rejected (its heartbeat or its delivery), never accepted.
+    wait_for("A to learn it lost the lease", LIMIT, || {
+        let log = a.log_text();
+        (log.contains("heartbeat rejected: the lease is lost") || log.contains("lease lost: attempt rejected as stale"))
+            .then_some(())
+    });
+    assert!(a.wait(LIMIT).success(), "worker A:\n{}", a.log_text());
+    assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    coord.signal("TERM");
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    assert!(task_events(&a, "completion acknowledged").iter().all(|(t, _)| *t != task));
+    let (state, _) = task_record(&data, &task);
+    assert!(matches!(state, TaskState::Done { attempt, .. } if attempt == accepted), "{state:?}");
+    assert_same_dataset(&want, &data);
+}
+
+#[test]
+fn three_workers_give_the_same_bytes_as_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(d, &config());
+    let want = reference(&d.join("ref"), &cfg);
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut args = coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0");
+    args.push("--exit-when-done".into());
+    let mut coord = Proc::start(&bin(), &args, &d.join("coordinator.log"), &[]);
+    let addr = read_addr(&addr_file, &mut coord);
+    let mut workers: Vec<Proc> = (0..3)
+        .map(|i| {
+            Proc::start(
+                &bin(),
+                &worker_args(&addr, &token, &format!("w{i}"), &d.join(format!("s{i}"))),
+                &d.join(format!("w{i}.log")),
+                &[],
+            )
+        })
+        .collect();
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    for w in &mut workers {
+        assert!(w.wait(LIMIT).success(), "worker:\n{}", w.log_text());
+    }
+    let done: usize = workers.iter().map(|w| w.events("completion acknowledged").len()).sum();
+    assert_eq!(done, 6 * 3, "every leased task acknowledged once");
+    assert_same_dataset(&want, &data);
+    let props: Value = serde_json::from_slice(&std::fs::read(data.join("dataset_properties.json")).unwrap()).unwrap();
+    assert_eq!(props["frozen"], true);
+    assert_eq!(props["size"], 6);
+    for l in
+        ["crashes", "fast_finish", "intersect_colliders", "intersect_self", "pattern_loading", "static_equilibrium"]
+    {
+        assert!(props["sim"]["stats"]["fails"][l].is_array(), "sim.stats.fails.{l}");
+    }
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, _) = write_run_files(d, &config());
+    let want = reference(&d.join("ref"), &cfg);
+    let data = d.join("resumed").join("ds");
+    let args: Vec<String> = [
+        "--log-format",
+        "json",
+        "run",
+        "--quiet",
+        "--jobs",
+        "2",
+        &cfg.display().to_string(),
+        "-o",
+        &data.display().to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let slow = [("GF_TEST_SLEEP_MS", "300".to_owned())];
+    let mut p = Proc::start(&bin(), &args, &d.join("run1.log"), &slow);
+    wait_for("some tasks to complete", LIMIT, || (p.events("completion acknowledged").len() >= 3).then_some(()));
+    p.signal("KILL");
+    p.wait(LIMIT);
+    let mut p = Proc::start(&bin(), &args, &d.join("run2.log"), &[]);
+    assert!(p.wait(LIMIT).success(), "resumed run:\n{}", p.log_text());
+    assert_same_dataset(&want, &data);
+    // The dataset folder holds only datapoint folders and files (the database is beside it).
+    for e in std::fs::read_dir(&data).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            assert!(p.join("specification.json").exists(), "{} is not a datapoint", p.display());
+        }
+    }
+}
+
+#[test]
+fn a_terminated_worker_gives_its_lease_back_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A long lease: the lease is given back, never lapses, even on a slow machine.
+    let (cfg, token) = write_run_files(d, &config_with_lease(30.0));
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut args = coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0");
+    args.push("--exit-when-done".into());
+    let mut coord = Proc::start(&bin(), &args, &d.join("coordinator.log"), &[]);
+    let addr = read_addr(&addr_file, &mut coord);
+    let mut a = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "A", &d.join("sa")),
+        &d.join("a.log"),
+        &[("GF_TEST_SLEEP_MS", "60000".into())],
+    );
+    let (task, attempt) = wait_for("worker A to lease a task", LIMIT, || task_events(&a, "leased").into_iter().next());
+    a.signal("TERM");
+    // Long before its one-minute task would end: the lease is given back and the worker exits 0.
+    assert!(a.wait(LIMIT).success(), "worker A:\n{}", a.log_text());
+    assert!(a.log_text().contains("giving the lease back"));
+    let mut b = Proc::start(&bin(), &worker_args(&addr, &token, "B", &d.join("sb")), &d.join("b.log"), &[]);
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    let (state, errors) = task_record(&data, &task);
+    assert!(matches!(state, TaskState::Done { attempt: a2, .. } if a2 > attempt), "{state:?}");
+    assert_eq!(errors.first(), Some(&("abandoned".to_owned(), "A".to_owned())), "{errors:?}");
+}
