@@ -33,6 +33,7 @@ where
         }
     };
     init_logging(cli.log_format);
+    crate::commands::stage_executors::register();
     match run(cli) {
         Ok(()) => 0,
         Err(e) => {

@@ -1,5 +1,5 @@
-//! Which stage runs which library code. `executors()` is the one place where stage implementations are
-//! plugged in: one line per stage.
+//! Which stage runs which library code: the registry of stage executors, filled at start-up by the
+//! program that embeds the worker (the `garmentfarm` binary registers drape, scan and render).
 
 use gf_task::{Stage, StageExecutor};
 use std::collections::BTreeMap;
@@ -44,15 +44,11 @@ pub fn register_global(stage: Stage, executor: Arc<dyn StageExecutor>) {
     EXTRA.lock().unwrap_or_else(|e| e.into_inner()).push((stage, executor));
 }
 
-/// The executors of this build: the built-in stages, then those registered with [`register_global`].
-///
-/// The stage libraries are plugged in here, one line each, as they land:
+/// The executors registered with [`register_global`]. The stage code lives above this crate (it needs the
+/// command layer), so the `garmentfarm` binary registers its drape, scan and render executors at start-up
+/// (`garmentfarm::commands::stage_executors`), after any an embedding program (the test binary) registered.
 pub fn executors() -> Registry {
-    #[allow(unused_mut)]
     let mut r = Registry::new();
-    // HOOK(drape):  r.register(Stage::Drape, Arc::new(<the cloth solver's executor>));
-    // HOOK(scan):   r.register(Stage::Scan, Arc::new(<the scan imitation's executor>));
-    // HOOK(render): r.register(Stage::Render, Arc::new(<the renderer's executor>));
     for (stage, e) in EXTRA.lock().unwrap_or_else(|e| e.into_inner()).iter() {
         r.register(*stage, e.clone());
     }

@@ -47,6 +47,18 @@ pub fn drape_file(
     flip_seams: &[usize],
     out_dir: &Path,
 ) -> Result<DrapeSummary, CommandError> {
+    drape_file_observed(spec_path, body, cfg, flip_seams, out_dir, &|| {})
+}
+
+/// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it).
+pub fn drape_file_observed(
+    spec_path: &Path,
+    body: &Body,
+    cfg: &SimConfig,
+    flip_seams: &[usize],
+    out_dir: &Path,
+    progress: &dyn Fn(),
+) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
     output_dir(out_dir)?;
     let out = |suffix: &str| out_dir.join(format!("{name}_{suffix}"));
@@ -86,6 +98,7 @@ pub fn drape_file(
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let mut observe = |p: &gf_sim::drape::Progress| {
+        progress();
         tracing::debug!(
             sewing = p.sewing,
             step = p.step,

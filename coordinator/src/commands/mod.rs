@@ -13,6 +13,7 @@ pub mod render;
 pub mod run;
 pub mod sample;
 pub mod scan;
+pub mod stage_executors;
 pub mod status;
 pub mod templates;
 pub mod worker;

@@ -128,6 +128,8 @@ impl RunConfig {
                 .map(|(f, _)| json!({"builtin": f.trim_end_matches(".json"), "count": DEFAULT_COUNT}))
                 .collect::<Vec<_>>(),
             "stages": stages,
+            // A coarser cloth mesh keeps the demo to a few minutes on a laptop.
+            "sim": {"resolution_cm": 2.0},
         });
         Self::from_value(&v, "default config", Path::new("."))
     }

@@ -1,0 +1,109 @@
+//! The farm's stage executors for drape, scan and render: the same library code as the `drape`, `scan` and
+//! `render` commands, behind `gf_task::StageExecutor`. A drape that fails its quality checks is a successful
+//! task whose stats carry the failure lists; only errors (bad input, I/O) fail the task.
+
+use super::body::{self, Body};
+use crate::CommandError;
+use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskInput};
+use std::path::Path;
+use std::sync::Arc;
+
+fn failure(e: CommandError) -> StageFailure {
+    match e {
+        // The same input fails the same way on any worker.
+        CommandError::Input(m) => StageFailure::permanent(m),
+        other => StageFailure::retryable(other.to_string()),
+    }
+}
+
+fn input<'a>(task: &'a TaskInput, name: &str) -> Result<&'a Path, StageFailure> {
+    task.inputs
+        .get(name)
+        .map(|p| p.as_path())
+        .ok_or_else(|| StageFailure::permanent(format!("{}: input `{name}` missing", task.garment)))
+}
+
+fn task_body(task: &TaskInput) -> Result<Body, StageFailure> {
+    body::load(task.inputs.get(crate::farm::artifacts::BODY_INPUT).map(|p| p.as_path())).map_err(failure)
+}
+
+#[derive(Debug)]
+struct DrapeExecutor;
+
+impl StageExecutor for DrapeExecutor {
+    fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
+        // The spec under the garment's name, so outputs are named after it.
+        let spec = scratch.join(format!("{}.json", task.garment));
+        std::fs::copy(input(task, crate::dataset::layout::SPEC_FILE)?, &spec)
+            .map_err(|e| StageFailure::retryable(e.to_string()))?;
+        let cfg = if task.config.as_object().is_none_or(|m| m.is_empty()) {
+            gf_sim::config::SimConfig::default()
+        } else {
+            gf_sim::config::SimConfig::from_json_str(&task.config.to_string())
+                .map_err(|e| StageFailure::permanent(format!("sim settings: {e}")))?
+        };
+        let body = task_body(task)?;
+        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], scratch, progress).map_err(failure)?;
+        let _ = std::fs::remove_file(&spec);
+        let mut stats =
+            StageStats { fails: s.failures.iter().map(|f| f.reason.to_owned()).collect(), ..Default::default() };
+        stats.fails.dedup();
+        stats.values.insert("fin_frame".into(), (s.steps as u64).into());
+        stats.values.insert("vertices".into(), (s.nodes as u64).into());
+        stats.timings.insert("sim_time".into(), s.wall_seconds);
+        let files = if s.nodes > 0 { Stage::Drape.artifact_names(&task.garment)[..2].to_vec() } else { Vec::new() };
+        Ok(StageOutput { files, stats })
+    }
+}
+
+#[derive(Debug)]
+struct ScanExecutor;
+
+impl StageExecutor for ScanExecutor {
+    fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
+        let g = &task.garment;
+        let mesh = input(task, &format!("{g}_sim.obj"))?;
+        let seg = input(task, &format!("{g}_sim_segmentation.txt"))?;
+        let settings = super::scan::ScanSettings::from_json(&task.config, Some(task.seed)).map_err(failure)?;
+        let body = task_body(task)?;
+        progress();
+        let s = super::scan::scan_files(mesh, seg, &body, &settings, scratch).map_err(failure)?;
+        let mut stats = StageStats::default();
+        stats.values.insert("faces_removed".into(), (s.faces_removed as u64).into());
+        Ok(StageOutput { files: Stage::Scan.artifact_names(g), stats })
+    }
+}
+
+#[derive(Debug)]
+struct RenderExecutor;
+
+impl StageExecutor for RenderExecutor {
+    fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
+        let g = &task.garment;
+        let mesh = input(task, &format!("{g}_sim.obj"))?;
+        let settings = super::render::RenderSettings::from_json(&task.config).map_err(failure)?;
+        let body = task_body(task)?;
+        progress();
+        let s = super::render::render_files(mesh, None, &body, &settings, scratch).map_err(failure)?;
+        let mut stats = StageStats::default();
+        stats.timings.insert("render_time".into(), s.seconds);
+        let files = s.outputs.iter().filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect();
+        Ok(StageOutput { files, stats })
+    }
+}
+
+/// Register the real executors for every leased stage that has none yet (an embedding program, such as the
+/// test binary, may have registered its own first).
+pub fn register() {
+    let have = gf_worker::executors();
+    let ours: [(Stage, Arc<dyn StageExecutor>); 3] = [
+        (Stage::Drape, Arc::new(DrapeExecutor)),
+        (Stage::Scan, Arc::new(ScanExecutor)),
+        (Stage::Render, Arc::new(RenderExecutor)),
+    ];
+    for (stage, e) in ours {
+        if have.get(stage).is_none() {
+            gf_worker::register_global(stage, e);
+        }
+    }
+}
