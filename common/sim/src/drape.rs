@@ -41,7 +41,8 @@ pub struct Drape {
     pub log: DrapeLog,
 }
 
-fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
+/// Step parameters of a config, with gravity `gravity` (0 while sewing).
+pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
     StepParams {
         h: cfg.time_step,
         gravity,

@@ -7,7 +7,7 @@ use crate::config::SimConfig;
 use crate::drape::drape;
 use crate::math::Vec3;
 use crate::model::Model;
-use crate::step::{step, MaterialParams, State, StepParams, Workspace};
+use crate::step::{step, State, StepParams, Workspace};
 use gf_mesh::{assemble, AssemblyOptions, Garment, WeldMap};
 
 /// Square panels of side `size` cm, horizontal (normal +Y) at height `y`, optionally two of them stitched.
@@ -24,18 +24,9 @@ fn sheet(size: f64, y: f64, resolution: f64) -> Garment {
     assemble(&spec, &AssemblyOptions { resolution_cm: resolution, ..Default::default() }).unwrap()
 }
 
+/// The drape's step parameters with an exact solve and no velocity clamp (invariants are checked to 1e-6).
 fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
-    StepParams {
-        h: cfg.time_step,
-        gravity,
-        material: MaterialParams::from(&cfg.material),
-        thickness: cfg.thickness_cm,
-        max_speed: 1e9,
-        cg_tolerance: 1e-9,
-        cg_max_iterations: 500,
-        spring_stiffness: cfg.sewing_stiffness,
-        spring_force_cap: cfg.sewing_force_cap,
-    }
+    StepParams { max_speed: 1e9, cg_tolerance: 1e-9, cg_max_iterations: 500, ..crate::drape::params(cfg, gravity) }
 }
 
 fn run(g: &Garment, collider: &dyn Collider, cfg: &SimConfig, steps: usize) -> State {
