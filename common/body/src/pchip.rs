@@ -43,23 +43,37 @@ impl Pchip {
 
     /// Value at `x`, held constant beyond the first and last knots.
     pub(crate) fn eval(&self, x: f64) -> f64 {
-        let n = self.t.len();
-        if n == 1 || x <= self.t[0] {
-            return self.v[0];
+        match locate(&self.t, x) {
+            Span::Before => self.v[0],
+            Span::After => self.v[self.v.len() - 1],
+            Span::Inside(i, [h00, h10, h01, h11]) => {
+                h00 * self.v[i] + h10 * self.d[i] + h01 * self.v[i + 1] + h11 * self.d[i + 1]
+            }
         }
-        if x >= self.t[n - 1] {
-            return self.v[n - 1];
-        }
-        let i = self.t.partition_point(|&ti| ti <= x) - 1;
-        let h = self.t[i + 1] - self.t[i];
-        let s = (x - self.t[i]) / h;
-        let (s2, s3) = (s * s, s * s * s);
-        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-        let h10 = s3 - 2.0 * s2 + s;
-        let h01 = -2.0 * s3 + 3.0 * s2;
-        let h11 = s3 - s2;
-        h00 * self.v[i] + h10 * h * self.d[i] + h01 * self.v[i + 1] + h11 * h * self.d[i + 1]
     }
+}
+
+/// Where `x` falls on the knots `t`: before the first, after the last, or in interval `i` with the cubic
+/// Hermite basis (h00, h10 * h, h01, h11 * h) at `x`.
+enum Span {
+    Before,
+    After,
+    Inside(usize, [f64; 4]),
+}
+
+fn locate(t: &[f64], x: f64) -> Span {
+    let n = t.len();
+    if n == 1 || x <= t[0] {
+        return Span::Before;
+    }
+    if x >= t[n - 1] {
+        return Span::After;
+    }
+    let i = t.partition_point(|&ti| ti <= x) - 1;
+    let h = t[i + 1] - t[i];
+    let s = (x - t[i]) / h;
+    let (s2, s3) = (s * s, s * s * s);
+    Span::Inside(i, [2.0 * s3 - 3.0 * s2 + 1.0, (s3 - 2.0 * s2 + s) * h, -2.0 * s3 + 3.0 * s2, (s3 - s2) * h])
 }
 
 /// One-sided three-point end slope, limited so the end interval stays monotone (SciPy's rule).
@@ -102,23 +116,14 @@ impl<const N: usize> PchipSet<N> {
 
     /// All `N` values at `x`, held constant beyond the end knots.
     pub(crate) fn eval(&self, x: f64) -> [f64; N] {
-        let n = self.t.len();
-        if n == 1 || x <= self.t[0] {
-            return self.v[0];
+        match locate(&self.t, x) {
+            Span::Before => self.v[0],
+            Span::After => self.v[self.v.len() - 1],
+            Span::Inside(i, [h00, h10, h01, h11]) => {
+                let (v0, v1, d0, d1) = (&self.v[i], &self.v[i + 1], &self.d[i], &self.d[i + 1]);
+                std::array::from_fn(|c| h00 * v0[c] + h10 * d0[c] + h01 * v1[c] + h11 * d1[c])
+            }
         }
-        if x >= self.t[n - 1] {
-            return self.v[n - 1];
-        }
-        let i = self.t.partition_point(|&ti| ti <= x) - 1;
-        let h = self.t[i + 1] - self.t[i];
-        let s = (x - self.t[i]) / h;
-        let (s2, s3) = (s * s, s * s * s);
-        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-        let h10 = (s3 - 2.0 * s2 + s) * h;
-        let h01 = -2.0 * s3 + 3.0 * s2;
-        let h11 = (s3 - s2) * h;
-        let (v0, v1, d0, d1) = (&self.v[i], &self.v[i + 1], &self.d[i], &self.d[i + 1]);
-        std::array::from_fn(|c| h00 * v0[c] + h10 * d0[c] + h01 * v1[c] + h11 * d1[c])
     }
 }
 
