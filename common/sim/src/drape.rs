@@ -6,7 +6,7 @@ use crate::collider::Collider;
 use crate::config::SimConfig;
 use crate::math::Vec3;
 use crate::model::{Model, ModelError};
-use crate::step::{step, MaterialParams, State, StepParams, Workspace};
+use crate::step::{step, MaterialParams, State, StepParams, StepReport, Workspace};
 use gf_mesh::{Garment, WeldMap};
 use std::time::Instant;
 
@@ -29,6 +29,15 @@ pub struct DrapeLog {
     pub cg_iterations: usize,
     pub cg_unconverged_steps: usize,
     pub max_contacts: usize,
+}
+
+impl DrapeLog {
+    /// Solver bookkeeping common to every step, sewing or draping.
+    fn record(&mut self, r: &StepReport) {
+        self.cg_iterations += r.cg.iterations;
+        self.cg_unconverged_steps += usize::from(!r.cg.converged);
+        self.max_contacts = self.max_contacts.max(r.contacts);
+    }
 }
 
 /// A finished drape: welded node positions and how we got there.
@@ -101,9 +110,7 @@ pub fn drape_observed(
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
         let r = step(&sew, &mut state, collider, &p, &mut ws);
         log.sewing_steps += 1;
-        log.cg_iterations += r.cg.iterations;
-        log.cg_unconverged_steps += usize::from(!r.cg.converged);
-        log.max_contacts = log.max_contacts.max(r.contacts);
+        log.record(&r);
         if !finite(&state.x) {
             log.non_finite = true;
             break;
@@ -160,9 +167,7 @@ pub fn drape_observed(
         while log.steps < cfg.max_steps {
             let r = step(&model, &mut state, collider, &p, &mut ws);
             log.steps += 1;
-            log.cg_iterations += r.cg.iterations;
-            log.cg_unconverged_steps += usize::from(!r.cg.converged);
-            log.max_contacts = log.max_contacts.max(r.contacts);
+            log.record(&r);
             log.final_kinetic_energy = r.kinetic;
             if !finite(&state.x) {
                 log.non_finite = true;
