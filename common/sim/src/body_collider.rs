@@ -11,13 +11,19 @@ const DEEP_SEARCH_CM: f64 = 8.0;
 #[derive(Debug)]
 pub struct MeshCollider {
     sdf: MeshSdf,
+    /// Body vertices with their angle-weighted normals.
+    corners: Vec<(Vec3, Vec3)>,
 }
 
 impl MeshCollider {
     /// From body positions (cm) and outward-oriented triangles.
     pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<Self, gf_geom::GeomError> {
         let bvh = Bvh::from_slices(positions, triangles)?;
-        Ok(Self { sdf: MeshSdf::new_lenient(bvh) })
+        let sdf = MeshSdf::new_lenient(bvh);
+        let normals = &sdf.pseudonormals().vertex;
+        let corners =
+            positions.iter().zip(normals).filter(|(_, n)| n.length_squared() > 0.5).map(|(p, n)| (*p, *n)).collect();
+        Ok(Self { sdf, corners })
     }
 
     pub fn sdf(&self) -> &MeshSdf {
@@ -39,5 +45,9 @@ impl Collider for MeshCollider {
         let normal =
             if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
         Some(Proximity { distance: s.distance, normal })
+    }
+
+    fn corners(&self) -> &[(Vec3, Vec3)] {
+        &self.corners
     }
 }

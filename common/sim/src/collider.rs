@@ -15,6 +15,12 @@ pub struct Proximity {
 pub trait Collider: Sync {
     /// The surface near `p`, if it is closer than `max_distance` (or `p` is inside).
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity>;
+
+    /// Corners of a faceted surface with their outward normals: points that can poke through the cloth
+    /// between its nodes. Smooth analytic colliders have none.
+    fn corners(&self) -> &[(Vec3, Vec3)] {
+        &[]
+    }
 }
 
 /// No collider at all.

@@ -97,6 +97,9 @@ pub struct SimConfig {
     /// about a second; the stiffness sets the distance (cap / stiffness) below which the pull softens.
     pub sewing_stiffness: f64,
     pub sewing_force_cap: f64,
+    /// Largest factor on the sewing stiffness and cap: when the gap stops shrinking for 10 steps the pull
+    /// doubles, up to this, so seams of a tight fit close by stretching the cloth.
+    pub sewing_max_pull: f64,
     /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body.
     pub sewing_damping_factor: f64,
     /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
@@ -133,11 +136,12 @@ impl Default for SimConfig {
             resolution_cm: 1.25,
             time_step: 1.0 / 30.0,
             gravity: 980.0,
-            max_sewing_steps: 120,
+            max_sewing_steps: 200,
             sewing_close_cm: 0.15,
-            weld_max_gap_cm: 3.0,
+            weld_max_gap_cm: 100.0,
             sewing_stiffness: 0.2,
             sewing_force_cap: 0.05,
+            sewing_max_pull: 16.0,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
             max_steps: 600,
@@ -215,6 +219,7 @@ impl SimConfig {
             ("max_speed", self.max_speed),
             ("cg_tolerance", self.cg_tolerance),
             ("max_wall_seconds", self.max_wall_seconds),
+            ("sewing_max_pull", self.sewing_max_pull),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {

@@ -62,6 +62,8 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         cg_max_iterations: cfg.cg_max_iterations,
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
+        static_friction: gravity > 0.0,
+        stick_speed: 0.5 * cfg.static_speed,
     }
 }
 
@@ -106,7 +108,7 @@ pub fn drape_observed(
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
     p.max_speed = cfg.sewing_max_speed;
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
-    let (mut best_gap, mut best_step) = (f64::INFINITY, 0);
+    let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
         let r = step(&sew, &mut state, collider, &p, &mut ws);
         log.sewing_steps += 1;
@@ -127,12 +129,19 @@ pub fn drape_observed(
         if g < cfg.sewing_close_cm {
             break;
         }
-        // Stalled: no real progress over the last 20 steps while already weldable.
+        // Stalled: no real progress over the last 20 steps while already weldable. A stall farther apart
+        // means the cloth resists (a tight fit must stretch to close): the pull is doubled, up to its limit.
         if g < best_gap * 0.97 {
             best_gap = g;
             best_step = log.sewing_steps;
         } else if g < cfg.weld_max_gap_cm && log.sewing_steps - best_step >= 20 {
             break;
+        } else if log.sewing_steps - best_step >= 10 && pull < cfg.sewing_max_pull {
+            pull = (pull * 2.0).min(cfg.sewing_max_pull);
+            p.spring_stiffness = cfg.sewing_stiffness * pull;
+            p.spring_force_cap = cfg.sewing_force_cap * pull;
+            best_step = log.sewing_steps;
+            tracing::debug!(pull, gap = g, "sewing stalled: stronger pull");
         }
         if start.elapsed().as_secs_f64() > cfg.max_wall_seconds {
             log.out_of_time = true;
@@ -211,6 +220,12 @@ pub fn drape_observed(
         vv = (0..n_vertices).map(|v| state.v[weld.node_of_vertex[v] as usize]).collect();
         if !rebuild || log.steps >= cfg.max_steps {
             break;
+        }
+    }
+    for &[a, b] in &pairs {
+        let (pa, pb) = (vx[a as usize], vx[b as usize]);
+        if (pa - pb).length() > cfg.thresholds.seam_gap_cm {
+            tracing::debug!(a, b, gap = (pa - pb).length(), ?pa, ?pb, start_a = ?garment.positions[a as usize], "open seam pair");
         }
     }
     log.seam_max_gap_cm = gap(&vx);

@@ -10,6 +10,7 @@ use crate::membrane::{evaluate, MembraneMaterial};
 use crate::model::Model;
 use crate::sparse::{BlockMatrix, CHUNK};
 use crate::spring::capped_spring;
+use gf_geom::Bvh;
 use rayon::prelude::*;
 
 /// Positions and velocities of the nodes (cm, cm/s).
@@ -31,6 +32,21 @@ pub struct StepParams {
     pub cg_max_iterations: usize,
     pub spring_stiffness: f64,
     pub spring_force_cap: f64,
+    /// Contacts may stick (static friction); off while sewing, where panels must slide around the body.
+    pub static_friction: bool,
+    /// Tangential speed (cm/s) below which a sliding contact sticks.
+    pub stick_speed: f64,
+}
+
+/// A node's contact with the body, carried from one step to the next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactState {
+    /// Not in contact, or sliding.
+    Free,
+    /// The constraint pulled the node toward the body: it is let go for one step.
+    Released,
+    /// Held by static friction.
+    Stuck,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -69,8 +85,10 @@ pub struct Workspace {
     k: BlockMatrix,
     a: BlockMatrix,
     dv: Vec<Vec3>,
-    /// Contacts whose constraint pulled the node toward the body last step (released this step).
-    released: Vec<bool>,
+    /// What each node's contact did last step.
+    contact: Vec<ContactState>,
+    /// The cloth triangles, refitted every step, for the body-corner test.
+    cloth: Option<Bvh>,
 }
 
 impl Workspace {
@@ -79,7 +97,8 @@ impl Workspace {
             k: BlockMatrix::zeros(&m.pattern),
             a: BlockMatrix::zeros(&m.pattern),
             dv: vec![Vec3::ZERO; m.n],
-            released: vec![false; m.n],
+            contact: vec![ContactState::Free; m.n],
+            cloth: None,
         }
     }
 }
@@ -162,14 +181,14 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     // Contacts: nodes within the thickness are constrained to move outward at least fast enough to leave it.
     let push_cap = 0.05 * p.max_speed;
     let gravity_dv = Vec3::new(0.0, -p.gravity * h, 0.0);
-    let released = std::mem::take(&mut ws.released);
+    let state_before = std::mem::take(&mut ws.contact);
     // (normal, prescribed normal velocity change, normal velocity change the body supplies against the
     // approach and gravity: the friction budget).
     let contacts: Vec<Option<(Vec3, f64, f64)>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let (x, v) = (state.x[i], state.v[i]);
-            if released[i] {
+            if state_before[i] == ContactState::Released {
                 return None;
             }
             // Predicted velocity with gravity, the dominant external force, decides whether the node would
@@ -186,14 +205,20 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             (vn_pred < target).then_some((pr.normal, target - v.dot(pr.normal), target - vn_pred))
         })
         .collect();
-    let mut released = released;
+    let mut contact_state = state_before;
     let mut filter = Filter::free(n);
     let mut dv = std::mem::take(&mut ws.dv);
     let mut n_contacts = 0;
     for i in 0..n {
         if let Some((nrm, dvn, _)) = contacts[i] {
-            filter.s[i] = Mat3::IDENTITY - outer(nrm, nrm);
-            dv[i] = filter.s[i] * dv[i] + nrm * dvn;
+            if contact_state[i] == ContactState::Stuck {
+                // Static friction: the node keeps its place on the body (only the push-out is allowed).
+                filter.s[i] = Mat3::ZERO;
+                dv[i] = nrm * (dvn + state.v[i].dot(nrm)) - state.v[i];
+            } else {
+                filter.s[i] = Mat3::IDENTITY - outer(nrm, nrm);
+                dv[i] = filter.s[i] * dv[i] + nrm * dvn;
+            }
             n_contacts += 1;
         }
     }
@@ -206,18 +231,36 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     let mut kinetic = 0.0;
     for i in 0..n {
         let mut v = state.v[i] + dv[i];
-        released[i] = false;
+        let was = contact_state[i];
+        contact_state[i] = ContactState::Free;
         if let Some((nrm, _, budget)) = contacts[i] {
-            // A constraint that pulls the node toward the body (negative impulse) is let go next step.
-            released[i] = nrm.dot(adv[i] - b[i]) < 0.0;
-            // Coulomb friction at the velocity level (Bridson et al. 2002): the tangential velocity drops by
-            // at most mu times the normal velocity change the body supplied.
-            let vn = nrm * v.dot(nrm);
-            let vt = v - vn;
-            let st = vt.length();
-            if st > 0.0 {
-                let keep = (1.0 - mat.friction * budget.max(0.0) / st).max(0.0);
-                v = vn + vt * keep;
+            // The body's impulse on the node (momentum units, r = A dv - b): a constraint that pulls the node
+            // toward the body (negative normal impulse) is let go next step.
+            let r = adv[i] - b[i];
+            let lambda = nrm.dot(r);
+            if lambda < 0.0 {
+                contact_state[i] = ContactState::Released;
+            } else if was == ContactState::Stuck {
+                // Static friction holds while the tangential force stays inside the friction cone; the cloth's
+                // tension pressing the node on counts (a tight waistband holds by it).
+                let tangential = (r - nrm * lambda).length();
+                if tangential <= mat.friction * lambda {
+                    contact_state[i] = ContactState::Stuck;
+                }
+            } else {
+                // Kinetic friction at the velocity level (Bridson et al. 2002): the tangential velocity drops
+                // by at most mu times the normal velocity change the body supplied against the approach and
+                // gravity. A node that comes (nearly) to rest sticks from the next step.
+                let vn = nrm * v.dot(nrm);
+                let vt = v - vn;
+                let st = vt.length();
+                if st > 0.0 {
+                    let keep = (1.0 - mat.friction * budget.max(0.0) / st).max(0.0);
+                    v = vn + vt * keep;
+                }
+                if p.static_friction && mat.friction > 0.0 && (v - vn).length() < p.stick_speed {
+                    contact_state[i] = ContactState::Stuck;
+                }
             }
         }
         let s = v.length();
@@ -247,7 +290,78 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             }
         }
     }
+    push_off_body_corners(m, state, collider, p.thickness, &mut ws.cloth);
     ws.dv = dv;
-    ws.released = released;
+    ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, energy, kinetic }
+}
+
+/// Body corners poking through the cloth between its nodes (the case the 2021 check measures: body edges
+/// crossing the cloth) push the cloth triangle over them out to the thickness along the corner's normal. The
+/// push is shared by the triangle's nodes in proportion to their barycentric weight (w / sum w^2, so the
+/// point over the corner moves exactly the needed distance), and their inward velocity is removed.
+fn push_off_body_corners(
+    m: &Model,
+    state: &mut State,
+    collider: &dyn Collider,
+    thickness: f64,
+    cloth: &mut Option<Bvh>,
+) {
+    let corners = collider.corners();
+    if corners.is_empty() || thickness <= 0.0 {
+        return;
+    }
+    let refitted = match cloth {
+        Some(bvh) => bvh.refit(&state.x).is_ok(),
+        None => false,
+    };
+    if !refitted {
+        *cloth = Bvh::from_slices(&state.x, &m.tris).ok();
+    }
+    let Some(bvh) = cloth.as_ref() else { return };
+    // A corner is considered when cloth lies within the thickness plus this depth of it: deeper cloth is
+    // on the far side of a thin body part, or already handled by the node contacts.
+    let reach = thickness + 1.0;
+    let pushes: Vec<Option<(u32, [f64; 3], Vec3)>> = corners
+        .par_iter()
+        .map(|&(c, nrm)| {
+            let hit = bvh.closest_point(c, reach)?;
+            let s = (hit.point - c).dot(nrm);
+            if s >= thickness {
+                return None;
+            }
+            // Only cloth on this side of the body: the cloth point must be in the band of the same surface.
+            let pr = collider.proximity(hit.point, thickness)?;
+            if pr.normal.dot(nrm) < 0.5 {
+                return None;
+            }
+            Some((hit.triangle, hit.barycentric, nrm * (thickness - s)))
+        })
+        .collect();
+    let mut shift = vec![Vec3::ZERO; m.n];
+    let mut count = vec![0u32; m.n];
+    for (t, w, d) in pushes.into_iter().flatten() {
+        let w2: f64 = w.iter().map(|w| w * w).sum();
+        if w2 <= 0.0 {
+            continue;
+        }
+        for (k, &node) in m.tris[t as usize].iter().enumerate() {
+            if w[k] > 0.0 {
+                shift[node as usize] += d * (w[k] / w2);
+                count[node as usize] += 1;
+            }
+        }
+    }
+    for i in 0..m.n {
+        if count[i] == 0 {
+            continue;
+        }
+        let d = shift[i] / f64::from(count[i]);
+        state.x[i] += d;
+        let nrm = d.normalize_or_zero();
+        let vn = state.v[i].dot(nrm);
+        if vn < 0.0 {
+            state.v[i] -= nrm * vn;
+        }
+    }
 }
