@@ -3,16 +3,22 @@
 
 use crate::collider::{Collider, Proximity};
 use crate::math::Vec3;
-use gf_geom::{Bvh, MeshSdf};
+use gf_geom::{Bvh, MeshSdf, Ray};
 
 /// Depth (cm) to which penetrating nodes are searched: deeper than any sewing or drape push-through.
 const DEEP_SEARCH_CM: f64 = 8.0;
 
+/// A body vertex whose outward normal meets the body again within this distance (cm) leaves no room for
+/// two cloth layers: SMPL's inner thighs touch and overlap. Cloth cannot be kept out there.
+pub const NO_ROOM_CM: f64 = 1.2;
+
 #[derive(Debug)]
 pub struct MeshCollider {
     sdf: MeshSdf,
-    /// Body vertices with their angle-weighted normals.
+    /// Body vertices with room for cloth, with their angle-weighted normals.
     corners: Vec<(Vec3, Vec3)>,
+    /// Per body vertex: is there room for cloth over it (see [`NO_ROOM_CM`])?
+    room: Vec<bool>,
 }
 
 impl MeshCollider {
@@ -21,9 +27,19 @@ impl MeshCollider {
         let bvh = Bvh::from_slices(positions, triangles)?;
         let sdf = MeshSdf::new_lenient(bvh);
         let normals = &sdf.pseudonormals().vertex;
+        let room: Vec<bool> = positions
+            .iter()
+            .zip(normals)
+            .map(|(p, n)| {
+                n.length_squared() > 0.5 && {
+                    let ray = Ray { origin: *p + *n * 1e-3, dir: *n, t_min: 0.0, t_max: NO_ROOM_CM };
+                    sdf.bvh().ray_closest(&ray).is_none()
+                }
+            })
+            .collect();
         let corners =
-            positions.iter().zip(normals).filter(|(_, n)| n.length_squared() > 0.5).map(|(p, n)| (*p, *n)).collect();
-        Ok(Self { sdf, corners })
+            positions.iter().zip(normals).zip(&room).filter(|(_, r)| **r).map(|((p, n), _)| (*p, *n)).collect();
+        Ok(Self { sdf, corners, room })
     }
 
     pub fn sdf(&self) -> &MeshSdf {
@@ -32,6 +48,11 @@ impl MeshCollider {
 
     pub fn bvh(&self) -> &Bvh {
         self.sdf.bvh()
+    }
+
+    /// Whether body vertex `v` has room for cloth over it (see [`NO_ROOM_CM`]).
+    pub fn has_room(&self, v: u32) -> bool {
+        self.room.get(v as usize).copied().unwrap_or(true)
     }
 }
 

@@ -6,7 +6,7 @@ use crate::collider::Collider;
 use crate::config::SimConfig;
 use crate::math::Vec3;
 use crate::model::{Model, ModelError};
-use crate::step::{step, MaterialParams, State, StepParams, StepReport, Workspace};
+use crate::step::{settle_contacts, step, MaterialParams, State, StepParams, StepReport, Workspace};
 use gf_mesh::{Garment, WeldMap};
 use std::time::Instant;
 
@@ -215,6 +215,9 @@ pub fn drape_observed(
                     break;
                 }
             }
+        }
+        if !rebuild || log.steps >= cfg.max_steps {
+            settle_contacts(&model, &mut state, collider, cfg.thickness_cm, &mut ws);
         }
         vx = (0..n_vertices).map(|v| state.x[weld.node_of_vertex[v] as usize]).collect();
         vv = (0..n_vertices).map(|v| state.v[weld.node_of_vertex[v] as usize]).collect();

@@ -64,7 +64,11 @@ pub fn check(
     let tris = welded_triangles(g, d);
     let cloth_edges = gf_geom::unique_edges(&tris);
     if let Ok(cloth) = Bvh::from_slices(&d.positions, &tris) {
-        if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, body_edges) {
+        // Body edges where the body leaves no room for cloth (touching thighs) are not counted: no cloth
+        // can keep out of them.
+        let roomy: Vec<[u32; 2]> =
+            body_edges.iter().copied().filter(|e| body.has_room(e[0]) && body.has_room(e[1])).collect();
+        if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, &roomy) {
             m.body_edges_crossing_length_cm = c.total_length;
         }
         if let Ok(s) = self_intersection_hits(&cloth, &cloth_edges) {

@@ -271,33 +271,17 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         state.x[i] += v * h;
         kinetic += 0.5 * m.mass[i] * v.length_squared();
     }
-    // Safety net: a node that still ended inside the body (pulled in by the cloth faster than the contact
-    // prediction saw) is projected back to half the thickness outside, and its inward velocity removed.
-    let fixes: Vec<Option<(Vec3, Vec3)>> = state
-        .x
-        .par_iter()
-        .map(|x| {
-            let pr = collider.proximity(*x, 0.5 * p.thickness)?;
-            (pr.distance < 0.0).then(|| (*x + pr.normal * (0.5 * p.thickness - pr.distance), pr.normal))
-        })
-        .collect();
-    for (i, f) in fixes.into_iter().enumerate() {
-        if let Some((x, nrm)) = f {
-            state.x[i] = x;
-            let vn = state.v[i].dot(nrm);
-            if vn < 0.0 {
-                state.v[i] -= nrm * vn;
-            }
-        }
-    }
-    push_off_body_corners(m, state, collider, p.thickness, &mut ws.cloth);
+    project_out(state, collider, p.thickness);
+    // During the motion only corners that poke through are pushed, to a quarter of the thickness: a full
+    // push every step would ratchet tight cloth along the body.
+    push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, &mut ws.cloth);
     ws.dv = dv;
     ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, energy, kinetic }
 }
 
 /// Body corners poking through the cloth between its nodes (the case the 2021 check measures: body edges
-/// crossing the cloth) push the cloth triangle over them out to the thickness along the corner's normal. The
+/// crossing the cloth) push the cloth triangle over them out to `clearance` along the corner's normal. The
 /// push is shared by the triangle's nodes in proportion to their barycentric weight (w / sum w^2, so the
 /// point over the corner moves exactly the needed distance), and their inward velocity is removed.
 fn push_off_body_corners(
@@ -305,11 +289,12 @@ fn push_off_body_corners(
     state: &mut State,
     collider: &dyn Collider,
     thickness: f64,
+    clearance: f64,
     cloth: &mut Option<Bvh>,
-) {
+) -> usize {
     let corners = collider.corners();
     if corners.is_empty() || thickness <= 0.0 {
-        return;
+        return 0;
     }
     let refitted = match cloth {
         Some(bvh) => bvh.refit(&state.x).is_ok(),
@@ -318,7 +303,7 @@ fn push_off_body_corners(
     if !refitted {
         *cloth = Bvh::from_slices(&state.x, &m.tris).ok();
     }
-    let Some(bvh) = cloth.as_ref() else { return };
+    let Some(bvh) = cloth.as_ref() else { return 0 };
     // A corner is considered when cloth lies within the thickness plus this depth of it: deeper cloth is
     // on the far side of a thin body part, or already handled by the node contacts.
     let reach = thickness + 1.0;
@@ -327,17 +312,19 @@ fn push_off_body_corners(
         .map(|&(c, nrm)| {
             let hit = bvh.closest_point(c, reach)?;
             let s = (hit.point - c).dot(nrm);
-            if s >= thickness {
+            if s >= clearance {
                 return None;
             }
-            // Only cloth on this side of the body: the cloth point must be in the band of the same surface.
-            let pr = collider.proximity(hit.point, thickness)?;
-            if pr.normal.dot(nrm) < 0.5 {
+            // Only cloth on this side of the body: the cloth point must be in the band of a surface facing
+            // the corner's way (or across a crease, as in an armpit), not on the far side of a thin part.
+            let pr = collider.proximity(hit.point, reach)?;
+            if pr.normal.dot(nrm) < -0.2 {
                 return None;
             }
-            Some((hit.triangle, hit.barycentric, nrm * (thickness - s)))
+            Some((hit.triangle, hit.barycentric, nrm * (clearance - s)))
         })
         .collect();
+    let mut pushed = 0;
     let mut shift = vec![Vec3::ZERO; m.n];
     let mut count = vec![0u32; m.n];
     for (t, w, d) in pushes.into_iter().flatten() {
@@ -345,6 +332,7 @@ fn push_off_body_corners(
         if w2 <= 0.0 {
             continue;
         }
+        pushed += 1;
         for (k, &node) in m.tris[t as usize].iter().enumerate() {
             if w[k] > 0.0 {
                 shift[node as usize] += d * (w[k] / w2);
@@ -362,6 +350,41 @@ fn push_off_body_corners(
         let vn = state.v[i].dot(nrm);
         if vn < 0.0 {
             state.v[i] -= nrm * vn;
+        }
+    }
+    pushed
+}
+
+/// Safety net: a node that still ended inside the body (pulled in by the cloth faster than the contact
+/// prediction saw) is projected back to half the thickness outside, and its inward velocity removed.
+fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64) {
+    let fixes: Vec<Option<(Vec3, Vec3)>> = state
+        .x
+        .par_iter()
+        .map(|x| {
+            let pr = collider.proximity(*x, 0.5 * thickness)?;
+            (pr.distance < 0.0).then(|| (*x + pr.normal * (0.5 * thickness - pr.distance), pr.normal))
+        })
+        .collect();
+    for (i, f) in fixes.into_iter().enumerate() {
+        if let Some((x, nrm)) = f {
+            state.x[i] = x;
+            let vn = state.v[i].dot(nrm);
+            if vn < 0.0 {
+                state.v[i] -= nrm * vn;
+            }
+        }
+    }
+}
+
+/// The end of a drape: the cloth is at rest, so body corners still poking through it and nodes still inside
+/// are resolved geometrically, without the cloth's tension pulling them back between passes (a few
+/// millimetres of motion at most).
+pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, ws: &mut Workspace) {
+    for _ in 0..10 {
+        project_out(state, collider, thickness);
+        if push_off_body_corners(m, state, collider, thickness, thickness, &mut ws.cloth) == 0 {
+            break;
         }
     }
 }
