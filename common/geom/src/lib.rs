@@ -75,7 +75,9 @@ pub use point_triangle::{closest_point_on_triangle, TriangleFeature, TrianglePoi
 pub use pseudonormals::Pseudonormals;
 pub use ray::{Ray, RayHit};
 pub use ray_triangle::{ray_triangle, TriangleHit};
-pub use segment_checks::{edges_crossing_mesh, self_intersection_hits, EdgeCrossings, SelfHits};
+pub use segment_checks::{
+    edges_crossing_mesh, edges_crossing_mesh_where, self_intersection_hits, EdgeCrossings, SelfHits,
+};
 pub use signed_distance::{MeshSdf, SdfSample};
 pub use spatial_hash::{SpatialHash, MAX_CELLS_PER_ITEM};
 pub use tri_mesh::TriMesh;

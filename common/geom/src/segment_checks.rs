@@ -38,13 +38,23 @@ pub struct SelfHits {
 /// `target`, and collects the edges that touch it. Pass the body's edges and the garment's BVH for B.7.6
 /// `intersect_colliders`.
 pub fn edges_crossing_mesh(target: &Bvh, positions: &[Vec3], edges: &[[u32; 2]]) -> Result<EdgeCrossings, GeomError> {
+    edges_crossing_mesh_where(target, positions, edges, |_| true)
+}
+
+/// [`edges_crossing_mesh`] counting only hits on the target triangles `accept` keeps.
+pub fn edges_crossing_mesh_where(
+    target: &Bvh,
+    positions: &[Vec3],
+    edges: &[[u32; 2]],
+    accept: impl Fn(u32) -> bool + Sync,
+) -> Result<EdgeCrossings, GeomError> {
     check_edges(edges, positions.len())?;
     let lengths: Vec<Option<f64>> = edges
         .par_iter()
         .with_min_len(256)
         .map(|&[i, j]| {
             let (a, b) = (positions[i as usize], positions[j as usize]);
-            target.segment_any_hit(a, b, |_| true).then(|| (b - a).length())
+            target.segment_any_hit(a, b, &accept).then(|| (b - a).length())
         })
         .collect();
     let mut out = EdgeCrossings::default();

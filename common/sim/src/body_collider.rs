@@ -17,6 +17,8 @@ pub struct MeshCollider {
     sdf: MeshSdf,
     /// Body vertices with room for cloth, with their angle-weighted normals.
     corners: Vec<(Vec3, Vec3)>,
+    /// Body edges between corners (indices into `corners`).
+    corner_edges: Vec<[u32; 2]>,
     /// Per body vertex: is there room for cloth over it (see [`NO_ROOM_CM`])?
     room: Vec<bool>,
 }
@@ -39,7 +41,22 @@ impl MeshCollider {
             .collect();
         let corners =
             positions.iter().zip(normals).zip(&room).filter(|(_, r)| **r).map(|((p, n), _)| (*p, *n)).collect();
-        Ok(Self { sdf, corners, room })
+        let mut corner_of = vec![u32::MAX; positions.len()];
+        let mut next = 0;
+        for (v, r) in room.iter().enumerate() {
+            if *r {
+                corner_of[v] = next;
+                next += 1;
+            }
+        }
+        let corner_edges = sdf
+            .edges()
+            .edges
+            .iter()
+            .map(|e| e.map(|v| corner_of[v as usize]))
+            .filter(|e| e[0] != u32::MAX && e[1] != u32::MAX && e[0] != e[1])
+            .collect();
+        Ok(Self { sdf, corners, corner_edges, room })
     }
 
     pub fn sdf(&self) -> &MeshSdf {
@@ -70,5 +87,9 @@ impl Collider for MeshCollider {
 
     fn corners(&self) -> &[(Vec3, Vec3)] {
         &self.corners
+    }
+
+    fn corner_edges(&self) -> &[[u32; 2]] {
+        &self.corner_edges
     }
 }

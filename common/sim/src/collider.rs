@@ -21,6 +21,11 @@ pub trait Collider: Sync {
     fn corners(&self) -> &[(Vec3, Vec3)] {
         &[]
     }
+
+    /// Edges of the faceted surface between corners (indices into [`Collider::corners`]).
+    fn corner_edges(&self) -> &[[u32; 2]] {
+        &[]
+    }
 }
 
 /// No collider at all.

@@ -5,7 +5,7 @@ use crate::body_collider::MeshCollider;
 use crate::config::SimConfig;
 use crate::drape::Drape;
 use crate::math::Vec3;
-use gf_geom::{edges_crossing_mesh, self_intersection_hits, Bvh};
+use gf_geom::{edges_crossing_mesh, edges_crossing_mesh_where, self_intersection_hits, Bvh};
 use gf_mesh::Garment;
 use serde::Serialize;
 
@@ -75,7 +75,9 @@ pub fn check(
             m.self_hits = s.hits;
         }
     }
-    if let Ok(c) = edges_crossing_mesh(body.bvh(), &d.positions, &cloth_edges) {
+    let body_tris = &body.bvh().mesh().triangles;
+    let roomy_tri = |t: u32| body_tris[t as usize].iter().all(|&v| body.has_room(v));
+    if let Ok(c) = edges_crossing_mesh_where(body.bvh(), &d.positions, &cloth_edges, roomy_tri) {
         m.cloth_edges_crossing_body = c.edges.len();
     }
     let depths: Vec<f64> = d

@@ -10,7 +10,7 @@ use crate::membrane::{evaluate, MembraneMaterial};
 use crate::model::Model;
 use crate::sparse::{BlockMatrix, CHUNK};
 use crate::spring::capped_spring;
-use gf_geom::Bvh;
+use gf_geom::{Bvh, Ray};
 use rayon::prelude::*;
 
 /// Positions and velocities of the nodes (cm, cm/s).
@@ -324,35 +324,7 @@ fn push_off_body_corners(
             Some((hit.triangle, hit.barycentric, nrm * (clearance - s)))
         })
         .collect();
-    let mut pushed = 0;
-    let mut shift = vec![Vec3::ZERO; m.n];
-    let mut count = vec![0u32; m.n];
-    for (t, w, d) in pushes.into_iter().flatten() {
-        let w2: f64 = w.iter().map(|w| w * w).sum();
-        if w2 <= 0.0 {
-            continue;
-        }
-        pushed += 1;
-        for (k, &node) in m.tris[t as usize].iter().enumerate() {
-            if w[k] > 0.0 {
-                shift[node as usize] += d * (w[k] / w2);
-                count[node as usize] += 1;
-            }
-        }
-    }
-    for i in 0..m.n {
-        if count[i] == 0 {
-            continue;
-        }
-        let d = shift[i] / f64::from(count[i]);
-        state.x[i] += d;
-        let nrm = d.normalize_or_zero();
-        let vn = state.v[i].dot(nrm);
-        if vn < 0.0 {
-            state.v[i] -= nrm * vn;
-        }
-    }
-    pushed
+    apply_pushes(m, state, pushes.into_iter().flatten())
 }
 
 /// Safety net: a node that still ended inside the body (pulled in by the cloth faster than the contact
@@ -383,8 +355,76 @@ fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64) {
 pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, ws: &mut Workspace) {
     for _ in 0..10 {
         project_out(state, collider, thickness);
-        if push_off_body_corners(m, state, collider, thickness, thickness, &mut ws.cloth) == 0 {
+        let corners = push_off_body_corners(m, state, collider, thickness, thickness, &mut ws.cloth);
+        if corners + push_off_body_edges(m, state, collider, thickness, &mut ws.cloth) == 0 {
             break;
         }
     }
+}
+
+/// Moves cloth triangles by the given pushes: (triangle, barycentric point, displacement of that point).
+/// Each node takes the average of its shares (w / sum w^2 of the displacement) and loses its velocity into
+/// the cloth. Returns the number of pushes applied.
+fn apply_pushes(m: &Model, state: &mut State, pushes: impl Iterator<Item = (u32, [f64; 3], Vec3)>) -> usize {
+    let mut pushed = 0;
+    let mut shift = vec![Vec3::ZERO; m.n];
+    let mut count = vec![0u32; m.n];
+    for (t, w, d) in pushes {
+        let w2: f64 = w.iter().map(|w| w * w).sum();
+        if w2 <= 0.0 {
+            continue;
+        }
+        pushed += 1;
+        for (k, &node) in m.tris[t as usize].iter().enumerate() {
+            if w[k] > 0.0 {
+                shift[node as usize] += d * (w[k] / w2);
+                count[node as usize] += 1;
+            }
+        }
+    }
+    for i in 0..m.n {
+        if count[i] == 0 {
+            continue;
+        }
+        let d = shift[i] / f64::from(count[i]);
+        state.x[i] += d;
+        let nrm = d.normalize_or_zero();
+        let vn = state.v[i].dot(nrm);
+        if vn < 0.0 {
+            state.v[i] -= nrm * vn;
+        }
+    }
+    pushed
+}
+
+/// Body edges still crossing the settled cloth (the 2021 measure itself): the crossed triangle is pushed out
+/// past the edge's outer end, along that end's normal, to the thickness.
+fn push_off_body_edges(
+    m: &Model,
+    state: &mut State,
+    collider: &dyn Collider,
+    clearance: f64,
+    cloth: &mut Option<Bvh>,
+) -> usize {
+    let (corners, edges) = (collider.corners(), collider.corner_edges());
+    if edges.is_empty() || clearance <= 0.0 {
+        return 0;
+    }
+    if cloth.as_mut().map_or(true, |bvh| bvh.refit(&state.x).is_err()) {
+        *cloth = Bvh::from_slices(&state.x, &m.tris).ok();
+    }
+    let Some(bvh) = cloth.as_ref() else { return 0 };
+    let pushes: Vec<Option<(u32, [f64; 3], Vec3)>> = edges
+        .par_iter()
+        .map(|&[a, b]| {
+            let ((pa, na), (pb, nb)) = (corners[a as usize], corners[b as usize]);
+            let hit = bvh.ray_closest(&Ray { origin: pa, dir: pb - pa, t_min: 0.0, t_max: 1.0 })?;
+            let q = pa + (pb - pa) * hit.t;
+            // The end lying outside the cloth: its normal points away from the crossing.
+            let (p, n) = if (pa - q).dot(na) > (pb - q).dot(nb) { (pa, na) } else { (pb, nb) };
+            let depth = (p - q).dot(n).max(0.0);
+            Some((hit.triangle, hit.barycentric, n * (depth + clearance)))
+        })
+        .collect();
+    apply_pushes(m, state, pushes.into_iter().flatten())
 }
