@@ -57,6 +57,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         gravity,
         material: MaterialParams::from(&cfg.material),
         thickness: cfg.thickness_cm,
+        self_thickness: cfg.self_thickness_cm,
         max_speed: cfg.max_speed,
         cg_tolerance: cfg.cg_tolerance,
         cg_max_iterations: cfg.cg_max_iterations,
@@ -80,6 +81,7 @@ pub struct Progress {
     pub measure: f64,
     pub cg_iterations: usize,
     pub contacts: usize,
+    pub self_contacts: usize,
     pub kinetic: f64,
 }
 
@@ -124,6 +126,7 @@ pub fn drape_observed(
             measure: g,
             cg_iterations: r.cg.iterations,
             contacts: r.contacts,
+            self_contacts: r.self_contacts,
             kinetic: r.kinetic,
         });
         if g < cfg.sewing_close_cm {
@@ -190,6 +193,7 @@ pub fn drape_observed(
                 measure: log.final_moving_fraction,
                 cg_iterations: r.cg.iterations,
                 contacts: r.contacts,
+                self_contacts: r.self_contacts,
                 kinetic: r.kinetic,
             });
             calm_steps = if log.final_moving_fraction <= cfg.non_static_fraction { calm_steps + 1 } else { 0 };

@@ -18,6 +18,7 @@ pub mod membrane;
 pub mod model;
 pub mod quality;
 mod scenario_tests;
+pub mod self_collision;
 pub mod sparse;
 pub mod spring;
 pub mod step;

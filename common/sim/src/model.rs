@@ -27,6 +27,8 @@ pub struct Model {
     pub diag_blocks: Vec<usize>,
     /// Undirected unique node edges (for checks and self-collision exclusion).
     pub edges: Vec<[u32; 2]>,
+    /// Per node, its neighbours along `edges`, increasing.
+    pub neighbours: Vec<Vec<u32>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -92,6 +94,12 @@ impl Model {
             ));
         }
         let edges: Vec<[u32; 2]> = keys.iter().map(|&(a, b)| [a, b]).collect();
+        let mut neighbours = vec![Vec::new(); n];
+        for &[a, b] in &edges {
+            neighbours[a as usize].push(b);
+            neighbours[b as usize].push(a);
+        }
+        neighbours.iter_mut().for_each(|l| l.sort_unstable());
         let pairs = tris
             .iter()
             .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[0], t[2])])
@@ -117,6 +125,7 @@ impl Model {
             bend_blocks,
             spring_blocks,
             diag_blocks,
+            neighbours,
             edges,
         })
     }

@@ -71,7 +71,13 @@ pub fn check(
         if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, &roomy) {
             m.body_edges_crossing_length_cm = c.total_length;
         }
-        if let Ok(s) = self_intersection_hits(&cloth, &cloth_edges) {
+        // Likewise two cloth layers squeezed where the body leaves no room cannot stay apart.
+        let free_edges: Vec<[u32; 2]> = cloth_edges
+            .iter()
+            .copied()
+            .filter(|e| !e.iter().all(|&v| body.in_no_room_zone(d.positions[v as usize])))
+            .collect();
+        if let Ok(s) = self_intersection_hits(&cloth, &free_edges) {
             m.self_hits = s.hits;
         }
     }

@@ -27,6 +27,8 @@ pub struct StepParams {
     pub gravity: f64,
     pub material: MaterialParams,
     pub thickness: f64,
+    /// Cloth self-collision thickness (cm); 0 turns it off.
+    pub self_thickness: f64,
     pub max_speed: f64,
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
@@ -74,6 +76,8 @@ impl From<&Material> for MaterialParams {
 pub struct StepReport {
     pub cg: CgStats,
     pub contacts: usize,
+    /// Node-triangle pairs of the cloth closer than the self thickness.
+    pub self_contacts: usize,
     /// Nodes faster than the given speed after the step.
     pub energy: f64,
     pub kinetic: f64,
@@ -228,7 +232,6 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     if n_contacts > 0 {
         ws.a.mul(&m.pattern, &dv, &mut adv);
     }
-    let mut kinetic = 0.0;
     for i in 0..n {
         let mut v = state.v[i] + dv[i];
         let was = contact_state[i];
@@ -268,6 +271,11 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             v *= p.max_speed / s;
         }
         state.v[i] = v;
+    }
+    let self_contacts = crate::self_collision::repel(m, &state.x, &mut state.v, p.self_thickness, h);
+    let mut kinetic = 0.0;
+    for i in 0..n {
+        let v = state.v[i];
         state.x[i] += v * h;
         kinetic += 0.5 * m.mass[i] * v.length_squared();
     }
@@ -277,7 +285,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, &mut ws.cloth);
     ws.dv = dv;
     ws.contact = contact_state;
-    StepReport { cg, contacts: n_contacts, energy, kinetic }
+    StepReport { cg, contacts: n_contacts, self_contacts, energy, kinetic }
 }
 
 /// Body corners poking through the cloth between its nodes (the case the 2021 check measures: body edges

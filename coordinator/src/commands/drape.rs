@@ -105,6 +105,8 @@ pub fn drape_file_observed(
             measure = p.measure,
             cg = p.cg_iterations,
             contacts = p.contacts,
+            self_contacts = p.self_contacts,
+            kinetic = p.kinetic,
             "drape step"
         );
     };
