@@ -183,6 +183,9 @@ pub enum BenchCommand {
     Mesh(BenchTemplatesArgs),
     /// Drape per template: vertices, steps, ms per step, wall time, outcome; 1 and 2 threads, two resolutions.
     Drape(BenchDrapeArgs),
+    /// Drape scenarios: every template at its defaults and N random designs each on the reference body; fails
+    /// (exit 1) unless every default drape and at least 95 % of the designs have no failure flag.
+    Scenarios(BenchScenariosArgs),
     /// Farm dispatch: lease + complete per second and latency with N clients on loopback (durable).
     Dispatch(crate::cli_farm::BenchDispatchArgs),
     /// Farm crash stress: kill the coordinator at random moments, check nothing is lost or doubled.
@@ -212,6 +215,33 @@ pub struct BenchDrapeArgs {
     /// Thread counts to measure.
     #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2])]
     pub threads: Vec<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchScenariosArgs {
+    /// Templates (default: ../shared/reference/templates if present, else the built-in ones).
+    pub templates: Vec<PathBuf>,
+    /// Body OBJ (default: ../shared/reference/bodies/f_smpl_template.obj if present, else our body).
+    #[arg(long)]
+    pub body: Option<PathBuf>,
+    /// Random designs per template (besides the defaults).
+    #[arg(long, default_value_t = 20)]
+    pub designs: u64,
+    /// Dataset seed of the designs (design i of a template is a pure function of it).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Mesh resolution (cm).
+    #[arg(long, default_value_t = gf_mesh::DEFAULT_RESOLUTION_CM)]
+    pub resolution: f64,
+    /// Simulation settings (our JSON or a 2021 sim-props file); the resolution flag wins.
+    #[arg(long)]
+    pub sim: Option<PathBuf>,
+    /// Least fraction of clean designs.
+    #[arg(long, default_value_t = 0.95)]
+    pub min_clean: f64,
+    /// Keep every drape's outputs here (default: a scratch folder, removed).
+    #[arg(long)]
+    pub keep: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

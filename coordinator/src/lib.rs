@@ -100,6 +100,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         Command::Bench(BenchCommand::Sample(args)) => crate::commands::bench::sample(&args)?,
         Command::Bench(BenchCommand::Mesh(args)) => crate::commands::bench::mesh(&args)?,
         Command::Bench(BenchCommand::Drape(args)) => crate::commands::bench::drape(&args)?,
+        Command::Bench(BenchCommand::Scenarios(args)) => crate::commands::bench::scenarios(&args)?,
         Command::Bench(BenchCommand::Dispatch(args)) => crate::commands::bench_farm::dispatch(&args)?,
         Command::Bench(BenchCommand::Crash(args)) => crate::commands::bench_farm::crash(&args)?,
         Command::Bench(BenchCommand::Scan(args)) => crate::commands::bench_stages::scan(&args)?,

@@ -1,21 +1,21 @@
-//! Drape scenarios (the fast ones; `garmentfarm bench drape` runs the full set): a real template sewn and
-//! draped on our default body comes out with no failure flag, the outputs are consistent, and the bytes do not
-//! depend on the thread count.
+//! Drape scenarios (the fast ones; `garmentfarm bench scenarios` runs the full set): real templates sewn and
+//! draped on our default body and on the reference body come out with no failure flag, the outputs are
+//! consistent, and the bytes do not depend on the thread count.
 
 use gf_tests::{garmentfarm, reference, tree};
 use std::path::Path;
 
 fn drape(spec: &Path, out: &Path, threads: &str, sim: &Path) -> serde_json::Value {
-    let code = garmentfarm(&[
-        "drape",
-        spec.to_str().unwrap(),
-        "--sim",
-        sim.to_str().unwrap(),
-        "--threads",
-        threads,
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    drape_on(spec, None, out, threads, sim)
+}
+
+fn drape_on(spec: &Path, body: Option<&Path>, out: &Path, threads: &str, sim: &Path) -> serde_json::Value {
+    let mut args = vec!["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "--threads", threads];
+    if let Some(b) = body {
+        args.extend(["--body", b.to_str().unwrap()]);
+    }
+    args.extend(["-o", out.to_str().unwrap()]);
+    let code = garmentfarm(&args);
     assert_eq!(code, 0);
     let name = spec.file_stem().unwrap().to_string_lossy().into_owned();
     gf_tests::read_json(&out.join(format!("{name}_sim_stats.json")))
@@ -60,6 +60,39 @@ fn a_skirt_drapes_on_the_default_body_without_flags_and_deterministically() {
         v
     };
     assert_eq!(strip(stats), strip(stats2));
+}
+
+/// Lowest and highest y of an OBJ's vertices.
+fn y_span(obj: &Path) -> (f64, f64) {
+    let text = std::fs::read_to_string(obj).unwrap();
+    text.lines()
+        .filter(|l| l.starts_with("v "))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)))
+}
+
+#[test]
+fn reference_templates_drape_on_the_reference_body_without_flags() {
+    // The fast part of the scenario set: 2 cm meshes; each garment must also sit where it belongs on the
+    // SMPL body (top of the head at y = 53.8 cm, floor at -112 cm).
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.json");
+    std::fs::write(&sim, r#"{"resolution_cm": 2.0}"#).unwrap();
+    let body = reference().join("bodies/f_smpl_template.obj");
+    for (name, top, bottom) in [
+        ("tee_sleeveless", (20.0, 35.0), (-40.0, -10.0)),
+        ("tee", (20.0, 35.0), (-40.0, -10.0)),
+        ("pants_straight_sides", (-15.0, 0.0), (-80.0, -55.0)),
+        ("skirt_4_panels", (-20.0, 0.0), (-90.0, -55.0)),
+    ] {
+        let spec = reference().join(format!("templates/{name}.json"));
+        let out = dir.path().join(name);
+        let stats = drape_on(&spec, Some(&body), &out, "2", &sim);
+        assert_eq!(stats["outcome"], "ok", "{name}: {stats}");
+        let (lo, hi) = y_span(&out.join(format!("{name}_sim.obj")));
+        assert!(hi > top.0 && hi < top.1, "{name}: top at y {hi:.1}, expected {top:?}");
+        assert!(lo > bottom.0 && lo < bottom.1, "{name}: bottom at y {lo:.1}, expected {bottom:?}");
+    }
 }
 
 #[test]

@@ -70,9 +70,9 @@ impl MeshCollider {
     /// Whether `p` lies where the body leaves no room for cloth: its closest body point, within
     /// [`NO_ROOM_CM`], is on a triangle with a corner without room.
     pub fn in_no_room_zone(&self, p: Vec3) -> bool {
-        self.bvh().closest_point(p, NO_ROOM_CM).is_some_and(|c| {
-            !self.bvh().mesh().triangles[c.triangle as usize].iter().all(|&v| self.has_room(v))
-        })
+        self.bvh()
+            .closest_point(p, NO_ROOM_CM)
+            .is_some_and(|c| !self.bvh().mesh().triangles[c.triangle as usize].iter().all(|&v| self.has_room(v)))
     }
 
     /// Whether body vertex `v` has room for cloth over it (see [`NO_ROOM_CM`]).

@@ -104,6 +104,9 @@ pub struct SimConfig {
     pub sewing_damping_factor: f64,
     /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
     pub sewing_max_speed: f64,
+    /// CG iteration cap while sewing: panels on their way need no accurate solve, and sewing is most of the
+    /// steps.
+    pub sewing_cg_max_iterations: usize,
     /// Draping steps budget (after sewing).
     pub max_steps: usize,
     /// A drape that stops before this many draping steps is flagged `fast_finish`.
@@ -144,6 +147,7 @@ impl Default for SimConfig {
             sewing_max_pull: 16.0,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
+            sewing_cg_max_iterations: 100,
             max_steps: 600,
             min_steps: 20,
             max_wall_seconds: 120.0,
@@ -249,11 +253,9 @@ impl SimConfig {
                 });
             }
         }
-        if self.cg_max_iterations == 0 {
-            return Err(ConfigError::Invalid {
-                field: "cg_max_iterations".into(),
-                message: "must be at least 1".into(),
-            });
+        if self.cg_max_iterations == 0 || self.sewing_cg_max_iterations == 0 {
+            let field = if self.cg_max_iterations == 0 { "cg_max_iterations" } else { "sewing_cg_max_iterations" };
+            return Err(ConfigError::Invalid { field: field.into(), message: "must be at least 1".into() });
         }
         Ok(())
     }

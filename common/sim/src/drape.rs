@@ -109,6 +109,7 @@ pub fn drape_observed(
     let mut p = params(cfg, 0.0);
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
     p.max_speed = cfg.sewing_max_speed;
+    p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
     let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {

@@ -35,8 +35,8 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
         .map(|t| Aabb::from_triangle(x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]).inflated(thickness))
         .collect();
     // Cells about the size of a triangle (the mean length of each triangle's first edge).
-    let mean_edge = m.tris.iter().map(|t| (x[t[0] as usize] - x[t[1] as usize]).length()).sum::<f64>()
-        / m.tris.len() as f64;
+    let mean_edge =
+        m.tris.iter().map(|t| (x[t[0] as usize] - x[t[1] as usize]).length()).sum::<f64>() / m.tris.len() as f64;
     let Ok(hash) = SpatialHash::from_aabbs(mean_edge.max(thickness), &boxes) else { return 0 };
     let found: Vec<Vec<Repulsion>> = (0..m.n as u32)
         .into_par_iter()

@@ -304,14 +304,7 @@ fn push_off_body_corners(
     if corners.is_empty() || thickness <= 0.0 {
         return 0;
     }
-    let refitted = match cloth {
-        Some(bvh) => bvh.refit(&state.x).is_ok(),
-        None => false,
-    };
-    if !refitted {
-        *cloth = Bvh::from_slices(&state.x, &m.tris).ok();
-    }
-    let Some(bvh) = cloth.as_ref() else { return 0 };
+    let Some(bvh) = cloth_bvh(cloth, m, &state.x) else { return 0 };
     // A corner is considered when cloth lies within the thickness plus this depth of it: deeper cloth is
     // on the far side of a thin body part, or already handled by the node contacts.
     let reach = thickness + 1.0;
@@ -418,10 +411,7 @@ fn push_off_body_edges(
     if edges.is_empty() || clearance <= 0.0 {
         return 0;
     }
-    if cloth.as_mut().map_or(true, |bvh| bvh.refit(&state.x).is_err()) {
-        *cloth = Bvh::from_slices(&state.x, &m.tris).ok();
-    }
-    let Some(bvh) = cloth.as_ref() else { return 0 };
+    let Some(bvh) = cloth_bvh(cloth, m, &state.x) else { return 0 };
     let pushes: Vec<Option<(u32, [f64; 3], Vec3)>> = edges
         .par_iter()
         .map(|&[a, b]| {
@@ -435,4 +425,13 @@ fn push_off_body_edges(
         })
         .collect();
     apply_pushes(m, state, pushes.into_iter().flatten())
+}
+
+/// The cloth's BVH at positions `x`: refitted when there is one, else built (None if the positions are not
+/// finite).
+fn cloth_bvh<'a>(cloth: &'a mut Option<Bvh>, m: &Model, x: &[Vec3]) -> Option<&'a Bvh> {
+    if cloth.as_mut().is_none_or(|bvh| bvh.refit(x).is_err()) {
+        *cloth = Bvh::from_slices(x, &m.tris).ok();
+    }
+    cloth.as_ref()
 }

@@ -2,7 +2,7 @@
 
 use super::sample::{sample_dataset, SampleOptions};
 use super::templates::{self, Template};
-use crate::cli::{BenchDrapeArgs, BenchSampleArgs, BenchTemplatesArgs};
+use crate::cli::{BenchDrapeArgs, BenchSampleArgs, BenchScenariosArgs, BenchTemplatesArgs};
 use crate::CommandError;
 use gf_pattern::sample::{sample_design, sample_seed, DEFAULT_MAX_ATTEMPTS};
 use gf_pattern::IntersectionTest;
@@ -83,7 +83,9 @@ fn with_files(t: &Template, count: u64, threads: usize) -> Result<f64, CommandEr
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 {
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
         v[n / 2]
     } else {
         (v[n / 2 - 1] + v[n / 2]) / 2.0
@@ -154,13 +156,28 @@ pub fn mesh(args: &BenchTemplatesArgs) -> Result<(), CommandError> {
     Ok(())
 }
 
+/// The body a drape bench uses: the given one, else the reference SMPL body if present, else ours.
+fn bench_body(given: Option<&PathBuf>) -> Result<super::body::Body, CommandError> {
+    let reference_body = PathBuf::from("../shared/reference/bodies/f_smpl_template.obj");
+    let body_path = given.cloned().or_else(|| reference_body.is_file().then_some(reference_body));
+    let body = super::body::load(body_path.as_deref())?;
+    println!("body: {}", body.name);
+    Ok(body)
+}
+
+/// Failure reasons of a drape, or "ok".
+fn outcome(s: &super::drape::DrapeSummary) -> String {
+    if s.failures.is_empty() {
+        "ok".to_owned()
+    } else {
+        s.failures.iter().map(|f| f.reason).collect::<Vec<_>>().join(",")
+    }
+}
+
 /// Drape every template on a body for each resolution and thread count.
 pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
     let ts = templates_or_default(&args.templates)?;
-    let reference_body = PathBuf::from("../shared/reference/bodies/f_smpl_template.obj");
-    let body_path = args.body.clone().or_else(|| reference_body.is_file().then_some(reference_body));
-    let body = super::body::load(body_path.as_deref())?;
-    println!("body: {}", body.name);
+    let body = bench_body(args.body.as_ref())?;
     println!(
         "{:<30} {:>6} {:>4} {:>7} {:>6} {:>6} {:>8} {:>8}  outcome",
         "template", "res", "thr", "nodes", "sew", "steps", "ms/step", "wall s"
@@ -175,11 +192,7 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
             for &threads in &args.threads {
                 let cfg = gf_sim::config::SimConfig { resolution_cm: res, ..Default::default() };
                 let s = pool(threads)?.install(|| super::drape::drape_file(&spec_path, &body, &cfg, &[], &scratch))?;
-                let outcome = if s.failures.is_empty() {
-                    "ok".to_owned()
-                } else {
-                    s.failures.iter().map(|f| f.reason).collect::<Vec<_>>().join(",")
-                };
+                let outcome = outcome(&s);
                 let steps = s.steps + s.sewing_steps;
                 println!(
                     "{:<30} {:>6.2} {:>4} {:>7} {:>6} {:>6} {:>8.1} {:>8.2}  {outcome}",
@@ -203,6 +216,98 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
     let _ = std::fs::remove_dir_all(&scratch);
     if !walls.is_empty() {
         println!("median wall time at the default resolution, most threads: {:.2} s (target < 10 s)", median(walls));
+    }
+    Ok(())
+}
+
+/// Every template at its defaults and `designs` random designs each: which drape with no failure flag.
+pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
+    let ts = templates_or_default(&args.templates)?;
+    let body = bench_body(args.body.as_ref())?;
+    let mut cfg = super::drape::load_config(args.sim.as_deref())?;
+    cfg.resolution_cm = args.resolution;
+    cfg.validate().map_err(|e| CommandError::input(format!("--resolution: {e}")))?;
+    let scratch = args
+        .keep
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("garmentfarm-bench-scenarios-{}", std::process::id())));
+    let start = Instant::now();
+    let (mut defaults_clean, mut designs_clean, mut designs_total) = (0, 0u64, 0u64);
+    let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+    println!("{:<30} {:>8} {:>8} {:>9}  failure reasons (designs)", "template", "default", "clean", "median s");
+    for t in &ts {
+        let dir = scratch.join(&t.name);
+        std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
+        // Index 0 is the template at its defaults, 1..=designs the random designs.
+        let mut specs = vec![(format!("{}_default", t.name), Some(t.spec.clone()))];
+        for i in 0..args.designs {
+            let s = sample_design(
+                &t.spec,
+                &t.name,
+                sample_seed(args.seed, &t.name, i),
+                IntersectionTest::Curve,
+                DEFAULT_MAX_ATTEMPTS,
+            )
+            .map_err(|e| CommandError::input(format!("{}: {e}", t.name)))?;
+            specs.push((s.name, s.spec));
+        }
+        let (mut clean, mut walls, mut default_outcome) = (0u64, Vec::new(), String::new());
+        let mut template_reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+        for (k, (name, spec)) in specs.iter().enumerate() {
+            // A design whose values never gave a valid pattern counts as not clean.
+            let Some(spec) = spec else {
+                *template_reasons.entry("pattern_sampling").or_default() += 1;
+                continue;
+            };
+            let spec_path = dir.join(format!("{name}.json"));
+            crate::dataset::atomic::write_atomic(&spec_path, spec.to_json_string().as_bytes(), false)?;
+            let out = dir.join(name);
+            let s = super::drape::drape_file(&spec_path, &body, &cfg, &[], &out)?;
+            walls.push(s.wall_seconds);
+            tracing::info!(template = %t.name, design = %name, outcome = %outcome(&s), wall_s = s.wall_seconds, "scenario");
+            if k == 0 {
+                default_outcome = outcome(&s);
+                defaults_clean += usize::from(s.failures.is_empty());
+                continue;
+            }
+            clean += u64::from(s.failures.is_empty());
+            for f in &s.failures {
+                *template_reasons.entry(f.reason).or_default() += 1;
+            }
+        }
+        designs_clean += clean;
+        designs_total += args.designs;
+        let listed: Vec<String> = template_reasons.iter().map(|(r, n)| format!("{r} {n}")).collect();
+        for (r, n) in template_reasons {
+            *reasons.entry(r).or_default() += n;
+        }
+        println!(
+            "{:<30} {:>8} {:>5}/{:<2} {:>9.2}  {}",
+            t.name,
+            default_outcome,
+            clean,
+            args.designs,
+            median(walls),
+            listed.join(", ")
+        );
+    }
+    if args.keep.is_none() {
+        let _ = std::fs::remove_dir_all(&scratch);
+    }
+    let fraction = if designs_total == 0 { 1.0 } else { designs_clean as f64 / designs_total as f64 };
+    println!(
+        "defaults clean: {defaults_clean}/{}; designs clean: {designs_clean}/{designs_total} ({:.1} %, need {:.1} %); {:.0} s",
+        ts.len(),
+        100.0 * fraction,
+        100.0 * args.min_clean,
+        start.elapsed().as_secs_f64()
+    );
+    if !reasons.is_empty() {
+        let listed: Vec<String> = reasons.iter().map(|(r, n)| format!("{r} {n}")).collect();
+        println!("failure reasons over all designs: {}", listed.join(", "));
+    }
+    if defaults_clean < ts.len() || fraction < args.min_clean {
+        return Err(CommandError::Other(anyhow::anyhow!("drape scenarios below target")));
     }
     Ok(())
 }
