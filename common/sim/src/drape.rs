@@ -15,7 +15,10 @@ use std::time::Instant;
 pub struct DrapeLog {
     pub sewing_steps: usize,
     pub steps: usize,
-    /// Largest distance (cm) between the two vertices of a sewn pair when sewing ended.
+    /// Largest distance (cm) between the two vertices of a sewn pair when sewing ended (they are welded then,
+    /// whatever it is).
+    pub sewing_gap_cm: f64,
+    /// Largest distance (cm) between the two vertices of a sewn pair at the end (0 once welded).
     pub seam_max_gap_cm: f64,
     /// Number of pairs farther apart than the seam threshold when sewing ended.
     pub seam_open_pairs: usize,
@@ -152,6 +155,7 @@ pub fn drape_observed(
             break;
         }
     }
+    log.sewing_gap_cm = gap(&state.x);
     // Phase B: gravity on. Pairs that closed are welded into shared nodes; the others keep their springs and
     // are welded as soon as they close (the model is rebuilt then).
     let n_vertices = garment.uv.len();

@@ -27,6 +27,8 @@ pub struct Measures {
     pub deepest_cm: f64,
     pub self_hits: usize,
     pub slid_fraction: f64,
+    /// Largest length / rest length of a cloth edge touching a seam.
+    pub seam_max_stretch: f64,
 }
 
 /// Triangles of the welded cloth (node ids).
@@ -58,8 +60,11 @@ pub fn check(
     if d.log.reached_static && d.log.steps < cfg.min_steps {
         fail("fast_finish", "steps", d.log.steps as f64, cfg.min_steps as f64);
     }
+    m.seam_max_stretch = seam_max_stretch(g, d);
     if d.log.seam_open_pairs > 0 {
         fail("seam_open", "seam_max_gap_cm", d.log.seam_max_gap_cm, th.seam_gap_cm);
+    } else if m.seam_max_stretch > th.seam_stretch {
+        fail("seam_open", "seam_max_stretch", m.seam_max_stretch, th.seam_stretch);
     }
     let tris = welded_triangles(g, d);
     let cloth_edges = gf_geom::unique_edges(&tris);
@@ -122,4 +127,24 @@ pub fn check(
         fail("slid_off", "slid_fraction", m.slid_fraction, th.slid_fraction);
     }
     (m, fails)
+}
+
+/// Largest stretch (3D length over pattern length) of the edges of triangles that touch a seam.
+fn seam_max_stretch(g: &Garment, d: &Drape) -> f64 {
+    let mut worst: f64 = 0.0;
+    for t in &g.triangles {
+        if !t.iter().any(|&v| g.on_seam[v as usize]) {
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let rest = (g.uv[a] - g.uv[b]).length();
+            let now = (d.positions[d.weld.node_of_vertex[a] as usize] - d.positions[d.weld.node_of_vertex[b] as usize])
+                .length();
+            if rest > 0.0 {
+                worst = worst.max(now / rest);
+            }
+        }
+    }
+    worst
 }

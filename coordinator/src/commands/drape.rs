@@ -134,6 +134,7 @@ pub fn drape_file_observed(
         "final_kinetic_energy": l.final_kinetic_energy,
         "final_moving_fraction": l.final_moving_fraction,
         "seam_max_gap_cm": l.seam_max_gap_cm,
+        "sewing_gap_cm": l.sewing_gap_cm,
         "cg_iterations": l.cg_iterations,
         "cg_unconverged_steps": l.cg_unconverged_steps,
         "wall_time_s": l.wall_seconds,
