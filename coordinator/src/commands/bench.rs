@@ -234,7 +234,7 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let start = Instant::now();
     let (mut defaults_clean, mut designs_clean, mut designs_total) = (0, 0u64, 0u64);
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
-    println!("{:<30} {:>8} {:>8} {:>9}  failure reasons (designs)", "template", "default", "clean", "median s");
+    println!("{:<30} {:>8} {:>9}  {:<40} failure reasons (designs)", "template", "clean", "median s", "default");
     for t in &ts {
         let dir = scratch.join(&t.name);
         std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
@@ -282,12 +282,12 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
             *reasons.entry(r).or_default() += n;
         }
         println!(
-            "{:<30} {:>8} {:>5}/{:<2} {:>9.2}  {}",
+            "{:<30} {:>5}/{:<2} {:>9.2}  {:<40} {}",
             t.name,
-            default_outcome,
             clean,
             args.designs,
             median(walls),
+            default_outcome,
             listed.join(", ")
         );
     }
