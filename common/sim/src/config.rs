@@ -101,14 +101,19 @@ pub struct SimConfig {
     /// pair: the membrane then closes what the capped springs could not (a tight fit that must stretch).
     pub weld_max_gap_cm: f64,
     /// Sewing spring stiffness and force cap per pair, per 10 mg of the pair's mass (kg/s^2 and kg cm/s^2):
-    /// the cap (0.05 = an acceleration of 5000 cm/s^2 on the seam nodes) pulls panels ~30 cm apart together in
-    /// about a second; the stiffness sets the distance (cap / stiffness) below which the pull softens.
+    /// the cap (0.1 = an acceleration of 10000 cm/s^2 on the seam nodes; the sewing speed clamp bounds the
+    /// motion) pulls panels ~30 cm apart together in under a second; the stiffness sets the distance
+    /// (cap / stiffness) below which the pull softens.
     pub sewing_stiffness: f64,
     pub sewing_force_cap: f64,
     /// Largest factor on the sewing stiffness and cap: when the gap stops shrinking for 10 steps the pull
-    /// doubles, up to this, so seams of a tight fit close by stretching the cloth.
+    /// doubles, up to this, so seams of a tight fit close by stretching the cloth. Sewing ends after 10 more
+    /// stalled steps at full pull once the gap is under `resolution_cm`, after 20 farther apart. A stronger
+    /// limit (16) closed the tight waist of a skirt sooner but pressed the two sides of an armpit into the
+    /// body until they tangled.
     pub sewing_max_pull: f64,
-    /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body.
+    /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body. (Friction
+    /// is off while sewing, so panels slide around the body.)
     pub sewing_damping_factor: f64,
     /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
     pub sewing_max_speed: f64,
@@ -150,9 +155,9 @@ impl Default for SimConfig {
             max_sewing_steps: 200,
             sewing_close_cm: 0.15,
             weld_max_gap_cm: 100.0,
-            sewing_stiffness: 0.2,
-            sewing_force_cap: 0.05,
-            sewing_max_pull: 16.0,
+            sewing_stiffness: 0.4,
+            sewing_force_cap: 0.1,
+            sewing_max_pull: 8.0,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
             sewing_cg_max_iterations: 100,

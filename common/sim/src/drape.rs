@@ -113,6 +113,7 @@ pub fn drape_observed(
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
+    p.material.friction = 0.0;
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
     let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
@@ -136,19 +137,23 @@ pub fn drape_observed(
         if g < cfg.sewing_close_cm {
             break;
         }
-        // Stalled: no real progress over the last 20 steps while already weldable. A stall farther apart
-        // means the cloth resists (a tight fit must stretch to close): the pull is doubled, up to its limit.
+        // Stalled: no real progress (3 %) for 5 steps means the cloth resists (a tight fit must stretch to
+        // close): the pull is doubled, up to its limit. At full pull, sewing ends after 10 stalled steps once
+        // the gap is under an edge length (the weld then moves each side by less than half an edge), after 25
+        // farther apart (slow progress still pays there).
+        let stalled = log.sewing_steps - best_step;
+        let patience = if g < cfg.resolution_cm { 10 } else { 20 };
         if g < best_gap * 0.97 {
             best_gap = g;
             best_step = log.sewing_steps;
-        } else if g < cfg.weld_max_gap_cm && log.sewing_steps - best_step >= 20 {
-            break;
-        } else if log.sewing_steps - best_step >= 10 && pull < cfg.sewing_max_pull {
+        } else if pull < cfg.sewing_max_pull && stalled >= 10 {
             pull = (pull * 2.0).min(cfg.sewing_max_pull);
             p.spring_stiffness = cfg.sewing_stiffness * pull;
             p.spring_force_cap = cfg.sewing_force_cap * pull;
             best_step = log.sewing_steps;
             tracing::debug!(pull, gap = g, "sewing stalled: stronger pull");
+        } else if g < cfg.weld_max_gap_cm && stalled >= patience {
+            break;
         }
         if start.elapsed().as_secs_f64() > cfg.max_wall_seconds {
             log.out_of_time = true;

@@ -29,6 +29,10 @@ pub struct Model {
     pub edges: Vec<[u32; 2]>,
     /// Per node, its neighbours along `edges`, increasing.
     pub neighbours: Vec<Vec<u32>>,
+    /// Per node, the nodes whose triangles self-collision ignores, increasing: the node, its neighbours, and
+    /// for a sewing spring its partner with the partner's neighbours (the seam being closed is not a
+    /// collision).
+    pub self_exclude: Vec<Vec<u32>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -100,6 +104,18 @@ impl Model {
             neighbours[b as usize].push(a);
         }
         neighbours.iter_mut().for_each(|l| l.sort_unstable());
+        let mut self_exclude: Vec<Vec<u32>> =
+            neighbours.iter().enumerate().map(|(i, l)| l.iter().copied().chain([i as u32]).collect()).collect();
+        for &[a, b] in &springs {
+            let (a, b) = (a as usize, b as usize);
+            let (ra, rb) = (neighbours[a].clone(), neighbours[b].clone());
+            self_exclude[a].extend(rb.into_iter().chain([b as u32]));
+            self_exclude[b].extend(ra.into_iter().chain([a as u32]));
+        }
+        self_exclude.iter_mut().for_each(|l| {
+            l.sort_unstable();
+            l.dedup();
+        });
         let pairs = tris
             .iter()
             .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[0], t[2])])
@@ -126,6 +142,7 @@ impl Model {
             spring_blocks,
             diag_blocks,
             neighbours,
+            self_exclude,
             edges,
         })
     }

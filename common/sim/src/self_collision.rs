@@ -46,9 +46,10 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
             let mut out = Vec::new();
             for &t in cand.iter() {
                 let tri = m.tris[t as usize];
-                // Triangles touching the node or its neighbours are its own surface, folded or not.
-                let ring = &m.neighbours[i as usize];
-                if tri.iter().any(|k| *k == i || ring.binary_search(k).is_ok()) {
+                // Triangles touching the node or its neighbours are its own surface, folded or not; those at
+                // its sewing partner are the seam closing.
+                let ring = &m.self_exclude[i as usize];
+                if tri.iter().any(|k| ring.binary_search(k).is_ok()) {
                     continue;
                 }
                 let [a, b, c] = tri.map(|k| x[k as usize]);

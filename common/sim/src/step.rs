@@ -93,6 +93,10 @@ pub struct Workspace {
     contact: Vec<ContactState>,
     /// The cloth triangles, refitted every step, for the body-corner test.
     cloth: Option<Bvh>,
+    /// Per node, a lower bound (cm) on its signed distance to the body, from the last query less the motion
+    /// since (the distance is 1-Lipschitz): nodes known to be far outside skip the body queries, which find
+    /// exactly what they would have found.
+    outside: Vec<f64>,
 }
 
 impl Workspace {
@@ -103,6 +107,7 @@ impl Workspace {
             dv: vec![Vec3::ZERO; m.n],
             contact: vec![ContactState::Free; m.n],
             cloth: None,
+            outside: vec![f64::NEG_INFINITY; m.n],
         }
     }
 }
@@ -199,6 +204,9 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             // enter the thickness band this step.
             let vp = v + gravity_dv;
             let reach = 2.0 * p.thickness + vp.length() * h;
+            if ws.outside[i] >= reach {
+                return None;
+            }
             let pr = collider.proximity(x, reach)?;
             let vn_pred = vp.dot(pr.normal);
             if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
@@ -277,12 +285,18 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     for i in 0..n {
         let v = state.v[i];
         state.x[i] += v * h;
+        ws.outside[i] -= v.length() * h;
         kinetic += 0.5 * m.mass[i] * v.length_squared();
     }
-    project_out(state, collider, p.thickness);
+    project_out(state, collider, p.thickness, &mut ws.outside);
     // During the motion only corners that poke through are pushed, to a quarter of the thickness: a full
     // push every step would ratchet tight cloth along the body.
-    push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, &mut ws.cloth);
+    let before = state.x.clone();
+    if push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, &mut ws.cloth) > 0 {
+        for ((b, x), d) in ws.outside.iter_mut().zip(&state.x).zip(&before) {
+            *b -= (*x - *d).length();
+        }
+    }
     ws.dv = dv;
     ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, self_contacts, energy, kinetic }
@@ -328,15 +342,33 @@ fn push_off_body_corners(
     apply_pushes(m, state, pushes.into_iter().flatten())
 }
 
+/// How far (cm) [`project_out`] looks for the surface so that its miss still bounds the distance of a node
+/// that is outside.
+const OUTSIDE_LOOK_CM: f64 = 3.0;
+
 /// Safety net: a node that still ended inside the body (pulled in by the cloth faster than the contact
 /// prediction saw) is projected back to half the thickness outside, and its inward velocity removed.
-fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64) {
+/// `outside` holds lower bounds on the nodes' signed distances: nodes known outside are skipped, the others'
+/// bounds are refreshed.
+fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64, outside: &mut [f64]) {
     let fixes: Vec<Option<(Vec3, Vec3)>> = state
         .x
         .par_iter()
-        .map(|x| {
-            let pr = collider.proximity(*x, 0.5 * thickness)?;
-            (pr.distance < 0.0).then(|| (*x + pr.normal * (0.5 * thickness - pr.distance), pr.normal))
+        .zip(outside.par_iter_mut())
+        .map(|(x, bound)| {
+            if *bound >= 0.0 {
+                return None;
+            }
+            let Some(pr) = collider.proximity(*x, OUTSIDE_LOOK_CM) else {
+                *bound = OUTSIDE_LOOK_CM;
+                return None;
+            };
+            if pr.distance >= 0.0 {
+                *bound = pr.distance;
+                return None;
+            }
+            *bound = 0.5 * thickness;
+            Some((*x + pr.normal * (0.5 * thickness - pr.distance), pr.normal))
         })
         .collect();
     for (i, f) in fixes.into_iter().enumerate() {
@@ -355,12 +387,14 @@ fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64) {
 /// millimetres of motion at most).
 pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, ws: &mut Workspace) {
     for _ in 0..10 {
-        project_out(state, collider, thickness);
+        ws.outside.fill(f64::NEG_INFINITY);
+        project_out(state, collider, thickness, &mut ws.outside);
         let corners = push_off_body_corners(m, state, collider, thickness, thickness, &mut ws.cloth);
         if corners + push_off_body_edges(m, state, collider, thickness, &mut ws.cloth) == 0 {
             break;
         }
     }
+    ws.outside.fill(f64::NEG_INFINITY);
 }
 
 /// Moves cloth triangles by the given pushes: (triangle, barycentric point, displacement of that point).
