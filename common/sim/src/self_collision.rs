@@ -1,8 +1,10 @@
 //! Cloth self-collision by proximity repulsion (Bridson, Fedkiw & Anderson 2002, section 7.2): every node
 //! closer than the self thickness to a cloth triangle outside its one-ring gets an impulse, shared between the
 //! node and the triangle's corners by their masses and barycentric weights, that makes the pair separate at a
-//! tenth of the missing distance per step. Candidates come from a uniform spatial hash of the triangles,
-//! rebuilt every step. Pairs are found in parallel and resolved one after the other in node order, so the
+//! tenth of the missing distance per step; a pair farther apart that would come closer than the thickness
+//! during the step is slowed to arrive at it (a look-ahead over the step's motion: layers pulled together
+//! faster than the thickness per step, as in sewing, used to pass through each other). Candidates come from
+//! a uniform spatial hash of the triangles' swept boxes, rebuilt every step. Pairs are found in parallel and resolved one after the other in node order, so the
 //! result does not depend on the thread count; impulses are equal and opposite, so momentum is kept.
 
 use crate::math::Vec3;
@@ -21,18 +23,34 @@ struct Repulsion {
     w: [f64; 3],
     n: Vec3,
     target: f64,
+    /// Closer than the thickness (else only approaching).
+    close: bool,
 }
 
-/// Changes `v` so that node-triangle pairs closer than `thickness` stop approaching and separate gently;
+/// Largest motion per step (cm) that the search for approaching pairs covers: faster nodes may still pass
+/// through (the sewing speed clamp keeps them well under it).
+const MAX_LOOKAHEAD_CM: f64 = 1.5;
+
+/// Changes `v` so that node-triangle pairs closer than `thickness` stop approaching and separate gently,
+/// and pairs farther apart approach no closer than `thickness` during the step (the step's motion is
+/// looked ahead, so layers moving faster than the thickness per step do not pass through each other);
 /// `x` are the positions at the start of the step, `h` the time step. Returns the number of close pairs.
 pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> usize {
     if thickness <= 0.0 || m.tris.is_empty() {
         return 0;
     }
+    // Each node's motion this step (capped) and the boxes swept by triangles and nodes: the broad phase.
+    let step: Vec<Vec3> = v.iter().map(|v| (*v * h).clamp_length_max(MAX_LOOKAHEAD_CM)).collect();
+    let motion: Vec<f64> = step.iter().map(|d| d.length()).collect();
     let boxes: Vec<Aabb> = m
         .tris
         .iter()
-        .map(|t| Aabb::from_triangle(x[t[0] as usize], x[t[1] as usize], x[t[2] as usize]).inflated(thickness))
+        .map(|t| {
+            let [a, b, c] = t.map(|k| k as usize);
+            Aabb::from_triangle(x[a], x[b], x[c])
+                .union(&Aabb::from_triangle(x[a] + step[a], x[b] + step[b], x[c] + step[c]))
+                .inflated(thickness)
+        })
         .collect();
     // Cells about the size of a triangle (the mean length of each triangle's first edge).
     let mean_edge =
@@ -42,8 +60,10 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
         .into_par_iter()
         .map_init(Vec::new, |cand, i| {
             let p = x[i as usize];
-            hash.query_point(p, 0.0, cand);
+            let swept = Aabb::from_point(p).union(&Aabb::from_point(p + step[i as usize]));
+            hash.query(&swept, cand);
             let mut out = Vec::new();
+            let mi = motion[i as usize];
             for &t in cand.iter() {
                 let tri = m.tris[t as usize];
                 // Triangles touching the node or its neighbours are its own surface, folded or not; those at
@@ -55,11 +75,15 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
                 let [a, b, c] = tri.map(|k| x[k as usize]);
                 let q = closest_point_on_triangle(p, a, b, c);
                 let d = (p - q.point).length();
-                if d >= thickness || d <= 1e-12 {
+                let reach = thickness + mi + tri.iter().map(|&k| motion[k as usize]).fold(0.0, f64::max);
+                if d >= reach || d <= 1e-12 {
                     continue;
                 }
                 let n = (p - q.point) / d;
-                out.push(Repulsion { node: i, tri: t, w: q.barycentric, n, target: 0.1 * (thickness - d) / h });
+                // Inside the thickness: separate at a tenth of the missing distance per step; outside: approach
+                // at most down to the thickness.
+                let target = if d < thickness { 0.1 * (thickness - d) / h } else { -(d - thickness) / h };
+                out.push(Repulsion { node: i, tri: t, w: q.barycentric, n, target, close: d < thickness });
             }
             out
         })
@@ -90,7 +114,7 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
             break;
         }
     }
-    pairs.len()
+    pairs.iter().filter(|r| r.close).count()
 }
 
 #[cfg(test)]
@@ -144,9 +168,29 @@ mod tests {
     }
 
     #[test]
-    fn far_or_separating_layers_are_left_alone() {
+    fn fast_layers_approach_no_closer_than_the_thickness() {
+        // 0.5 cm apart at 30 cm/s: 1 cm in a step, through the lower layer without the look-ahead.
         let (h, thickness) = (1.0 / 30.0, 0.25);
         let (m, x, mut v) = two_sheets(0.5, 30.0);
+        assert_eq!(repel(&m, &x, &mut v, thickness, h), 0, "no pair is closer than the thickness yet");
+        let gap_after = |x: &[Vec3], v: &[Vec3]| {
+            let (up, low): (Vec<_>, Vec<_>) = x.iter().zip(v).partition(|(p, _)| p.y > 0.25);
+            let lowest_up = up.iter().map(|(p, v)| p.y + v.y * h).fold(f64::INFINITY, f64::min);
+            let highest_low = low.iter().map(|(p, v)| p.y + v.y * h).fold(f64::NEG_INFINITY, f64::max);
+            lowest_up - highest_low
+        };
+        let gap = gap_after(&x, &v);
+        assert!(gap > 0.9 * thickness && gap < 0.5, "layers end {gap} cm apart");
+        let momentum: Vec3 = (0..m.n).map(|i| v[i] * m.mass[i]).sum();
+        let before: f64 = (0..m.n).filter(|&i| x[i].y > 0.25).map(|i| -30.0 * m.mass[i]).sum();
+        assert!((momentum - Vec3::new(0.0, before, 0.0)).length() < 1e-12, "momentum {momentum:?} vs {before}");
+    }
+
+    #[test]
+    fn far_or_separating_layers_are_left_alone() {
+        let (h, thickness) = (1.0 / 30.0, 0.25);
+        // 0.5 cm apart at 3 cm/s: 0.1 cm in a step, still outside the thickness.
+        let (m, x, mut v) = two_sheets(0.5, 3.0);
         let before = v.clone();
         assert_eq!(repel(&m, &x, &mut v, thickness, h), 0);
         assert_eq!(v, before);
