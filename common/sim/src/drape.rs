@@ -137,9 +137,9 @@ pub fn drape_observed(
         if g < cfg.sewing_close_cm {
             break;
         }
-        // Stalled: no real progress (3 %) for 5 steps means the cloth resists (a tight fit must stretch to
+        // Stalled: no real progress (3 %) for 10 steps means the cloth resists (a tight fit must stretch to
         // close): the pull is doubled, up to its limit. At full pull, sewing ends after 10 stalled steps once
-        // the gap is under an edge length (the weld then moves each side by less than half an edge), after 25
+        // the gap is under an edge length (the weld then moves each side by less than half an edge), after 20
         // farther apart (slow progress still pays there).
         let stalled = log.sewing_steps - best_step;
         let patience = if g < cfg.resolution_cm { 10 } else { 20 };

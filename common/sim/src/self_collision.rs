@@ -4,8 +4,9 @@
 //! tenth of the missing distance per step; a pair farther apart that would come closer than the thickness
 //! during the step is slowed to arrive at it (a look-ahead over the step's motion: layers pulled together
 //! faster than the thickness per step, as in sewing, used to pass through each other). Candidates come from
-//! a uniform spatial hash of the triangles' swept boxes, rebuilt every step. Pairs are found in parallel and resolved one after the other in node order, so the
-//! result does not depend on the thread count; impulses are equal and opposite, so momentum is kept.
+//! a uniform spatial hash of the triangles' swept boxes, rebuilt every step. Pairs are found in parallel and
+//! resolved one after the other in node order, so the result does not depend on the thread count; impulses
+//! are equal and opposite, so momentum is kept.
 
 use crate::math::Vec3;
 use crate::model::Model;

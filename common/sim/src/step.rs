@@ -94,8 +94,9 @@ pub struct Workspace {
     /// The cloth triangles, refitted every step, for the body-corner test.
     cloth: Option<Bvh>,
     /// Per node, a lower bound (cm) on its signed distance to the body, from the last query less the motion
-    /// since (the distance is 1-Lipschitz): nodes known to be far outside skip the body queries, which find
-    /// exactly what they would have found.
+    /// since (the distance is 1-Lipschitz): nodes known to be far outside skip the body queries. On a clean
+    /// closed body they would have found nothing; where the body's own triangles intersect (SMPL has some)
+    /// the sign can flip faster than the distance, so a drape may differ slightly from querying every node.
     outside: Vec<f64>,
 }
 
@@ -291,12 +292,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     project_out(state, collider, p.thickness, &mut ws.outside);
     // During the motion only corners that poke through are pushed, to a quarter of the thickness: a full
     // push every step would ratchet tight cloth along the body.
-    let before = state.x.clone();
-    if push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, &mut ws.cloth) > 0 {
-        for ((b, x), d) in ws.outside.iter_mut().zip(&state.x).zip(&before) {
-            *b -= (*x - *d).length();
-        }
-    }
+    push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, ws);
     ws.dv = dv;
     ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, self_contacts, energy, kinetic }
@@ -312,13 +308,13 @@ fn push_off_body_corners(
     collider: &dyn Collider,
     thickness: f64,
     clearance: f64,
-    cloth: &mut Option<Bvh>,
+    ws: &mut Workspace,
 ) -> usize {
     let corners = collider.corners();
     if corners.is_empty() || thickness <= 0.0 {
         return 0;
     }
-    let Some(bvh) = cloth_bvh(cloth, m, &state.x) else { return 0 };
+    let Some(bvh) = cloth_bvh(&mut ws.cloth, m, &state.x) else { return 0 };
     // A corner is considered when cloth lies within the thickness plus this depth of it: deeper cloth is
     // on the far side of a thin body part, or already handled by the node contacts.
     let reach = thickness + 1.0;
@@ -339,7 +335,7 @@ fn push_off_body_corners(
             Some((hit.triangle, hit.barycentric, nrm * (clearance - s)))
         })
         .collect();
-    apply_pushes(m, state, pushes.into_iter().flatten())
+    apply_pushes(m, state, pushes.into_iter().flatten(), &mut ws.outside)
 }
 
 /// How far (cm) [`project_out`] looks for the surface so that its miss still bounds the distance of a node
@@ -367,7 +363,8 @@ fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64, outsi
                 *bound = pr.distance;
                 return None;
             }
-            *bound = 0.5 * thickness;
+            // Where the projected point lands is not known exactly (a crease, a curved normal): query again.
+            *bound = f64::NEG_INFINITY;
             Some((*x + pr.normal * (0.5 * thickness - pr.distance), pr.normal))
         })
         .collect();
@@ -387,20 +384,24 @@ fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64, outsi
 /// millimetres of motion at most).
 pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, ws: &mut Workspace) {
     for _ in 0..10 {
-        ws.outside.fill(f64::NEG_INFINITY);
         project_out(state, collider, thickness, &mut ws.outside);
-        let corners = push_off_body_corners(m, state, collider, thickness, thickness, &mut ws.cloth);
-        if corners + push_off_body_edges(m, state, collider, thickness, &mut ws.cloth) == 0 {
+        let corners = push_off_body_corners(m, state, collider, thickness, thickness, ws);
+        if corners + push_off_body_edges(m, state, collider, thickness, ws) == 0 {
             break;
         }
     }
-    ws.outside.fill(f64::NEG_INFINITY);
 }
 
 /// Moves cloth triangles by the given pushes: (triangle, barycentric point, displacement of that point).
 /// Each node takes the average of its shares (w / sum w^2 of the displacement) and loses its velocity into
-/// the cloth. Returns the number of pushes applied.
-fn apply_pushes(m: &Model, state: &mut State, pushes: impl Iterator<Item = (u32, [f64; 3], Vec3)>) -> usize {
+/// the cloth; its bound in `outside` (see [`Workspace`]) drops by the distance moved. Returns the number of
+/// pushes applied.
+fn apply_pushes(
+    m: &Model,
+    state: &mut State,
+    pushes: impl Iterator<Item = (u32, [f64; 3], Vec3)>,
+    outside: &mut [f64],
+) -> usize {
     let mut pushed = 0;
     let mut shift = vec![Vec3::ZERO; m.n];
     let mut count = vec![0u32; m.n];
@@ -423,6 +424,7 @@ fn apply_pushes(m: &Model, state: &mut State, pushes: impl Iterator<Item = (u32,
         }
         let d = shift[i] / f64::from(count[i]);
         state.x[i] += d;
+        outside[i] -= d.length();
         let nrm = d.normalize_or_zero();
         let vn = state.v[i].dot(nrm);
         if vn < 0.0 {
@@ -439,13 +441,13 @@ fn push_off_body_edges(
     state: &mut State,
     collider: &dyn Collider,
     clearance: f64,
-    cloth: &mut Option<Bvh>,
+    ws: &mut Workspace,
 ) -> usize {
     let (corners, edges) = (collider.corners(), collider.corner_edges());
     if edges.is_empty() || clearance <= 0.0 {
         return 0;
     }
-    let Some(bvh) = cloth_bvh(cloth, m, &state.x) else { return 0 };
+    let Some(bvh) = cloth_bvh(&mut ws.cloth, m, &state.x) else { return 0 };
     let pushes: Vec<Option<(u32, [f64; 3], Vec3)>> = edges
         .par_iter()
         .map(|&[a, b]| {
@@ -458,7 +460,7 @@ fn push_off_body_edges(
             Some((hit.triangle, hit.barycentric, n * (depth + clearance)))
         })
         .collect();
-    apply_pushes(m, state, pushes.into_iter().flatten())
+    apply_pushes(m, state, pushes.into_iter().flatten(), &mut ws.outside)
 }
 
 /// The cloth's BVH at positions `x`: refitted when there is one, else built (None if the positions are not
