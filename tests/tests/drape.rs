@@ -128,6 +128,10 @@ fn a_bad_sim_config_is_rejected_before_anything_runs() {
         garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]),
         2
     );
+    for bad in [r#"{"sewing_softening": 1.5}"#, r#"{"sewing_softening": 0}"#] {
+        let err = gf_sim::config::SimConfig::from_json_str(bad).unwrap_err().to_string();
+        assert!(err.starts_with("sewing_softening: must be"), "{bad}: {err}");
+    }
     assert!(!out.exists());
     // The 2021 sim-props files are accepted.
     let props = reference().join("sim_props/T_body_green_intersect_tolerance.json");

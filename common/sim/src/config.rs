@@ -16,7 +16,9 @@ pub struct Material {
     pub shear: f64,
     /// Factor on stretch when compressed; small so cloth buckles instead of resisting.
     pub compression_ratio: f64,
-    /// Bending stiffness (kg cm^2/s^2; 0.02 = 2e-6 N m).
+    /// Bending stiffness (kg cm^2/s^2; 0.06 = 6e-6 N m, a medium cotton). At 0.02 compressed cloth crumpled
+    /// at the scale of the mesh, where edges pass through faces two rings away (the self-collision works on
+    /// node-face pairs).
     pub bend: f64,
     /// Mass-proportional damping (1/s): slows every motion, including falling.
     pub air_damping: f64,
@@ -33,7 +35,7 @@ impl Default for Material {
             stretch: 60.0,
             shear: 6.0,
             compression_ratio: 0.05,
-            bend: 0.02,
+            bend: 0.06,
             air_damping: 2.0,
             stiffness_damping: 0.1,
             friction: 0.3,
@@ -112,6 +114,16 @@ pub struct SimConfig {
     /// limit (16) closed the tight waist of a skirt sooner but pressed the two sides of an armpit into the
     /// body until they tangled.
     pub sewing_max_pull: f64,
+    /// Factor on the membrane's stretch and shear stiffness while sewing (1 = none). Many templates are
+    /// tighter than the reference body (the tee is 87 cm around, the body 94-102 cm at chest and hips); at
+    /// full stiffness their seams stalled 5-9 cm apart, the weld then stretched the edges next to the seam
+    /// 5-8x, and that stretched cloth fed a motion that never came to rest (the dress). Soft, the whole
+    /// garment stretches to close them.
+    pub sewing_softening: f64,
+    /// Draping steps over which the softened membrane regains its stiffness (geometrically; the static rule
+    /// waits for them). Gravity is on meanwhile: stiffening without it let tight tops ride up their hips and
+    /// fold at the waist; slower (20 steps) let skirts held by their hips slide off.
+    pub stiffening_steps: usize,
     /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body. (Friction
     /// is off while sewing, so panels slide around the body.)
     pub sewing_damping_factor: f64,
@@ -158,6 +170,8 @@ impl Default for SimConfig {
             sewing_stiffness: 0.4,
             sewing_force_cap: 0.1,
             sewing_max_pull: 8.0,
+            sewing_softening: 0.1,
+            stiffening_steps: 8,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
             sewing_cg_max_iterations: 100,
@@ -237,6 +251,7 @@ impl SimConfig {
             ("cg_tolerance", self.cg_tolerance),
             ("max_wall_seconds", self.max_wall_seconds),
             ("sewing_max_pull", self.sewing_max_pull),
+            ("sewing_softening", self.sewing_softening),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -265,6 +280,12 @@ impl SimConfig {
                     message: format!("must be a number >= 0, found {v}"),
                 });
             }
+        }
+        if self.sewing_softening > 1.0 {
+            return Err(ConfigError::Invalid {
+                field: "sewing_softening".into(),
+                message: format!("must be at most 1 (1 = no softening), found {}", self.sewing_softening),
+            });
         }
         if self.cg_max_iterations == 0 || self.sewing_cg_max_iterations == 0 {
             let field = if self.cg_max_iterations == 0 { "cg_max_iterations" } else { "sewing_cg_max_iterations" };

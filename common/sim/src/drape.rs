@@ -114,6 +114,11 @@ pub fn drape_observed(
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     p.material.friction = 0.0;
+    // A soft membrane while sewing: a tight fit stretches as a whole to close its seams, instead of the
+    // weld stretching the edges next to them (see `SimConfig::sewing_softening`).
+    let membrane = p.material.membrane;
+    let softness = cfg.sewing_softening;
+    p.material.membrane = membrane.softened(softness);
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
     let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
     while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
@@ -170,7 +175,7 @@ pub fn drape_observed(
     let close = cfg.weld_max_gap_cm.max(cfg.sewing_close_cm);
     let mut welded: Vec<bool> =
         pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
-    let p = params(cfg, cfg.gravity);
+    let mut p = params(cfg, cfg.gravity);
     let mut calm_steps = 0;
     while !(log.non_finite || log.out_of_time) {
         let weld = WeldMap::from_pairs(n_vertices, pairs.iter().zip(&welded).filter(|(_, w)| **w).map(|(p, _)| *p));
@@ -187,6 +192,15 @@ pub fn drape_observed(
         let mut ws = Workspace::new(&model);
         let mut rebuild = false;
         while log.steps < cfg.max_steps {
+            // A membrane softened for sewing regains its stiffness over the first steps (geometrically), under
+            // gravity: a sudden return would snap the stretched cloth into folds.
+            let stiffening = log.steps < cfg.stiffening_steps && softness < 1.0;
+            if stiffening {
+                let s = softness.powf(1.0 - log.steps as f64 / cfg.stiffening_steps as f64);
+                p.material.membrane = membrane.softened(s);
+            } else {
+                p.material.membrane = membrane;
+            }
             let r = step(&model, &mut state, collider, &p, &mut ws);
             log.steps += 1;
             log.record(&r);
@@ -206,7 +220,8 @@ pub fn drape_observed(
                 self_contacts: r.self_contacts,
                 kinetic: r.kinetic,
             });
-            calm_steps = if log.final_moving_fraction <= cfg.non_static_fraction { calm_steps + 1 } else { 0 };
+            let calm = log.final_moving_fraction <= cfg.non_static_fraction && !stiffening;
+            calm_steps = if calm { calm_steps + 1 } else { 0 };
             if calm_steps >= cfg.static_steps && log.steps >= cfg.min_steps {
                 log.reached_static = true;
                 break;

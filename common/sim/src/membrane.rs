@@ -37,6 +37,13 @@ pub struct MembraneMaterial {
     pub compression_ratio: f64,
 }
 
+impl MembraneMaterial {
+    /// The same material with stretch and shear stiffness scaled by `factor`.
+    pub fn softened(self, factor: f64) -> Self {
+        Self { stretch: self.stretch * factor, shear: self.shear * factor, ..self }
+    }
+}
+
 /// phi(s) = (s - 1)^2 in tension, ratio * (s - 1)^2 in compression; returns (phi, phi', phi'').
 #[inline]
 fn phi(s: f64, ratio: f64) -> (f64, f64, f64) {

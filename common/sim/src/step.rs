@@ -173,11 +173,23 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             f * h - kv[i] * (h * h)
         })
         .collect();
-    for (s, idx) in m.springs.iter().zip(&m.spring_blocks) {
+    let detours = sewing_detours(m, &state.x, collider, p.thickness);
+    for ((s, idx), detour) in m.springs.iter().zip(&m.spring_blocks).zip(&detours) {
         let (i, j) = (s[0] as usize, s[1] as usize);
         // Stiffness and cap scale with the pair's mass so the pull is resolution independent.
         let mm = 0.5 * (m.mass[i] + m.mass[j]) / 1e-5;
-        let (e, g, hs) = capped_spring(state.x[i], state.x[j], p.spring_stiffness * mm, p.spring_force_cap * mm);
+        let (k, cap) = (p.spring_stiffness * mm, p.spring_force_cap * mm);
+        if let Some(t) = *detour {
+            // Each end is pulled to the detour point; twice the stiffness gives the pair's pull at the same gap.
+            for (node, block) in [(i, idx[0]), (j, idx[3])] {
+                let (e, g, hs) = capped_spring(state.x[node], t, 2.0 * k, cap);
+                energy += e;
+                b[node] -= g * h + hs * state.v[node] * (h * h);
+                ws.a.blocks[block] += hs * (h * h);
+            }
+            continue;
+        }
+        let (e, g, hs) = capped_spring(state.x[i], state.x[j], k, cap);
         energy += e;
         let sv = hs * (state.v[i] - state.v[j]);
         b[i] -= g * h + sv * (h * h);
@@ -296,6 +308,21 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     ws.dv = dv;
     ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, self_contacts, energy, kinetic }
+}
+
+/// Where each sewing spring's pull goes around the body ([`sewing_detour`]; `None` keeps the straight pull).
+fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64) -> Vec<Option<Vec3>> {
+    m.springs.par_iter().map(|s| sewing_detour(x[s[0] as usize], x[s[1] as usize], collider, thickness)).collect()
+}
+
+/// For a sewn pair `a`, `b` whose midpoint lies within the thickness of the body (or inside it), the straight
+/// pull would press both ends into the body: the two sides of an armpit, pulled across the arm root, wrap
+/// onto its front and back and never meet. Both ends are then pulled to the surface point nearest the
+/// midpoint, lifted out to twice the thickness, so they meet around the body.
+pub(crate) fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, thickness: f64) -> Option<Vec3> {
+    let mid = (a + b) * 0.5;
+    let pr = collider.proximity(mid, thickness)?;
+    (pr.distance < thickness).then(|| mid + pr.normal * (2.0 * thickness - pr.distance))
 }
 
 /// Body corners poking through the cloth between its nodes (the case the 2021 check measures: body edges
@@ -470,4 +497,29 @@ fn cloth_bvh<'a>(cloth: &'a mut Option<Bvh>, m: &Model, x: &[Vec3]) -> Option<&'
         *cloth = Bvh::from_slices(x, &m.tris).ok();
     }
     cloth.as_ref()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collider::Sphere;
+
+    #[test]
+    fn sewing_pulls_around_the_body_not_through_it() {
+        let ball = Sphere { centre: Vec3::ZERO, radius: 10.0 };
+        let t = 0.3;
+        // Ends on opposite sides of the ball, midpoint inside: pulled to just outside the nearest surface point.
+        let (a, b) = (Vec3::new(-3.0, 2.0, 10.5), Vec3::new(3.0, 2.0, -10.5));
+        let target = sewing_detour(a, b, &ball, t).expect("a detour");
+        let dir = Vec3::new(0.0, 1.0, 0.0);
+        assert!((target - dir * (10.0 + 2.0 * t)).length() < 1e-9, "target {target:?}");
+        // Ends whose straight path stays clear of the body: no detour.
+        let (a, b) = (Vec3::new(-3.0, 12.0, 1.0), Vec3::new(3.0, 12.0, -1.0));
+        assert_eq!(sewing_detour(a, b, &ball, t), None);
+        // A closing pair lying on the surface: its midpoint dips into the thickness band, so it is pulled to
+        // twice the thickness out, never into the ball.
+        let (a, b) = (Vec3::new(3.0, 9.85, 0.0), Vec3::new(-3.0, 9.85, 0.0));
+        let target = sewing_detour(a, b, &ball, t).expect("a detour");
+        assert!(target.length() > 10.0 + t, "target {target:?}");
+    }
 }
