@@ -319,7 +319,7 @@ fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64
 /// pull would press both ends into the body: the two sides of an armpit, pulled across the arm root, wrap
 /// onto its front and back and never meet. Both ends are then pulled to the surface point nearest the
 /// midpoint, lifted out to twice the thickness, so they meet around the body.
-pub(crate) fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, thickness: f64) -> Option<Vec3> {
+fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, thickness: f64) -> Option<Vec3> {
     let mid = (a + b) * 0.5;
     let pr = collider.proximity(mid, thickness)?;
     (pr.distance < thickness).then(|| mid + pr.normal * (2.0 * thickness - pr.distance))
