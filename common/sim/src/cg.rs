@@ -7,22 +7,36 @@ use crate::sparse::{dot, BlockMatrix, BlockPattern, CHUNK};
 use rayon::prelude::*;
 
 /// Per-node filter S_i: the free directions of node i (I, or I - n n^T for a contact, or 0 when pinned).
-#[derive(Debug, Clone)]
+/// Only the constrained nodes are stored: the others are free (S_i = I), and applying the filter skips them.
+#[derive(Debug, Clone, Default)]
 pub struct Filter {
-    pub s: Vec<Mat3>,
+    constrained: Vec<(u32, Mat3)>,
 }
 
 impl Filter {
-    pub fn free(n: usize) -> Self {
-        Self { s: vec![Mat3::IDENTITY; n] }
+    /// Every node free.
+    pub fn free() -> Self {
+        Self::default()
+    }
+
+    /// Restrict node `i` to the directions of `s`.
+    pub fn constrain(&mut self, i: usize, s: Mat3) {
+        self.constrained.push((i as u32, s));
+    }
+
+    /// For each of `n` nodes, its index in the constrained list (`u32::MAX` when free).
+    fn slots(&self, n: usize) -> Vec<u32> {
+        let mut slot = vec![u32::MAX; n];
+        for (k, &(i, _)) in self.constrained.iter().enumerate() {
+            slot[i as usize] = k as u32;
+        }
+        slot
     }
 
     fn apply(&self, v: &mut [Vec3]) {
-        v.par_chunks_mut(CHUNK).enumerate().for_each(|(c, vs)| {
-            for (k, x) in vs.iter_mut().enumerate() {
-                *x = self.s[c * CHUNK + k] * *x;
-            }
-        });
+        for &(i, s) in &self.constrained {
+            v[i as usize] = s * v[i as usize];
+        }
     }
 }
 
@@ -86,22 +100,66 @@ pub fn solve(
     if delta0 <= 0.0 || !delta0.is_finite() {
         return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
     }
+    // Each iteration is three parallel passes over fixed chunks (partial sums added in chunk order, so the
+    // result does not depend on the thread count); on small systems the cost of a pass is mostly its start.
+    let slot = filter.slots(n);
+    let filtered = |i: usize, v: Vec3| match slot[i] {
+        u32::MAX => v,
+        k => filter.constrained[k as usize].1 * v,
+    };
     while it < max_iter && delta > eps2 * delta0 {
-        a.mul(p, &c, &mut q);
-        filter.apply(&mut q);
-        let cq = dot(&c, &q);
+        // q = S A c and c . q.
+        let cq: f64 = q
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(ci, qs)| {
+                let base = ci * CHUNK;
+                for (k, q) in qs.iter_mut().enumerate() {
+                    *q = a.row_times(p, base + k, &c);
+                }
+                let mut sum = 0.0;
+                for (k, (q, c)) in qs.iter_mut().zip(&c[base..]).enumerate() {
+                    *q = filtered(base + k, *q);
+                    sum += c.dot(*q);
+                }
+                sum
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
         if cq.is_nan() || cq <= 0.0 {
             break; // not positive definite along c (should not happen with PSD energies + mass)
         }
         let alpha = delta / cq;
-        x.par_iter_mut().zip(&c).for_each(|(x, c)| *x += *c * alpha);
-        r.par_iter_mut().zip(&q).for_each(|(r, q)| *r -= *q * alpha);
-        pre(&r, &mut s);
+        // x += alpha c, r -= alpha q, s = P r and r . s.
         let old = delta;
-        delta = dot(&r, &s);
+        delta = x
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .zip(s.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)).zip(precond.par_chunks(CHUNK)))
+            .map(|(((xs, rs), ss), ((cs, qs), ps))| {
+                let mut sum = 0.0;
+                for (((x, r), s), ((c, q), pc)) in
+                    xs.iter_mut().zip(rs.iter_mut()).zip(ss.iter_mut()).zip(cs.iter().zip(qs).zip(ps))
+                {
+                    *x += *c * alpha;
+                    *r -= *q * alpha;
+                    *s = *pc * *r;
+                    sum += r.dot(*s);
+                }
+                sum
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
         let beta = delta / old;
-        c.par_iter_mut().zip(&s).for_each(|(c, s)| *c = *s + *c * beta);
-        filter.apply(&mut c);
+        // c = S (s + beta c).
+        c.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).enumerate().for_each(|(ci, (cs, ss))| {
+            for (k, (c, s)) in cs.iter_mut().zip(ss).enumerate() {
+                *c = filtered(ci * CHUNK + k, *s + *c * beta);
+            }
+        });
         it += 1;
     }
     let rel = (delta.max(0.0) / delta0).sqrt();
@@ -126,8 +184,8 @@ mod tests {
             }
         }
         let b: Vec<Vec3> = (0..n).map(|i| Vec3::new(1.0, (i as f64).sin(), 0.5)).collect();
-        let mut f = Filter::free(n);
-        f.s[0] = Mat3::from_diagonal(Vec3::new(0.0, 1.0, 1.0));
+        let mut f = Filter::free();
+        f.constrain(0, Mat3::from_diagonal(Vec3::new(0.0, 1.0, 1.0)));
         let mut x = vec![Vec3::ZERO; n];
         x[0].x = 0.25; // prescribed
         let st = solve(&a, &p, &b, &f, &mut x, 1e-10, 500);

@@ -22,7 +22,8 @@ pub struct Model {
     pub springs: Vec<[u32; 2]>,
     pub pattern: BlockPattern,
     pub tri_blocks: Vec<[usize; 9]>,
-    pub bend_blocks: Vec<[usize; 16]>,
+    /// The bending Hessian for a unit stiffness, one scalar per block (block = scalar * I): it is constant.
+    pub bend_hessian: Vec<f64>,
     pub spring_blocks: Vec<[usize; 4]>,
     pub diag_blocks: Vec<usize>,
     /// Undirected unique node edges (for checks and self-collision exclusion).
@@ -123,8 +124,12 @@ impl Model {
             .chain(springs.iter().map(|s| (s[0], s[1])));
         let pattern = BlockPattern::new(n, pairs);
         let tri_blocks = tris.iter().map(|t| std::array::from_fn(|ij| pattern.index(t[ij / 3], t[ij % 3]))).collect();
-        let bend_blocks =
-            bend.iter().map(|s| std::array::from_fn(|ij| pattern.index(s.nodes[ij / 4], s.nodes[ij % 4]))).collect();
+        let mut bend_hessian = vec![0.0; pattern.cols.len()];
+        for s in &bend {
+            for ij in 0..16 {
+                bend_hessian[pattern.index(s.nodes[ij / 4], s.nodes[ij % 4])] += s.hessian_scalar(1.0, ij / 4, ij % 4);
+            }
+        }
         let spring_blocks =
             springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
         let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
@@ -138,7 +143,7 @@ impl Model {
             springs,
             pattern,
             tri_blocks,
-            bend_blocks,
+            bend_hessian,
             spring_blocks,
             diag_blocks,
             neighbours,

@@ -57,22 +57,24 @@ impl BlockMatrix {
         Self { blocks: vec![Mat3::ZERO; p.cols.len()] }
     }
 
-    pub fn clear(&mut self) {
-        self.blocks.iter_mut().for_each(|b| *b = Mat3::ZERO);
-    }
-
     /// y = A x.
     pub fn mul(&self, p: &BlockPattern, x: &[Vec3], y: &mut [Vec3]) {
         y.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, ys)| {
             for (k, yr) in ys.iter_mut().enumerate() {
-                let r = ci * CHUNK + k;
-                let mut acc = Vec3::ZERO;
-                for idx in p.row_start[r]..p.row_start[r + 1] {
-                    acc += self.blocks[idx] * x[p.cols[idx] as usize];
-                }
-                *yr = acc;
+                *yr = self.row_times(p, ci * CHUNK + k, x);
             }
         });
+    }
+
+    /// Row `r` of A x.
+    #[inline]
+    pub fn row_times(&self, p: &BlockPattern, r: usize, x: &[Vec3]) -> Vec3 {
+        let row = p.row_start[r]..p.row_start[r + 1];
+        let mut acc = Vec3::ZERO;
+        for (b, &c) in self.blocks[row.clone()].iter().zip(&p.cols[row]) {
+            acc += *b * x[c as usize];
+        }
+        acc
     }
 
     /// The diagonal blocks.

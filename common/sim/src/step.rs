@@ -115,7 +115,12 @@ impl Workspace {
 
 /// Elastic energy, forces (minus gradient) and Hessian K of membrane + bending into `k`; returns energy.
 fn assemble_elastic(m: &Model, x: &[Vec3], mat: &MaterialParams, k: &mut BlockMatrix, force: &mut [Vec3]) -> f64 {
-    k.clear();
+    // The constant bending Hessian first, then the membrane's on top.
+    k.blocks.par_chunks_mut(CHUNK).zip(m.bend_hessian.par_chunks(CHUNK)).for_each(|(k, h)| {
+        for (k, h) in k.iter_mut().zip(h) {
+            *k = Mat3::from_diagonal(Vec3::splat(mat.bend * h));
+        }
+    });
     let evals: Vec<_> = m
         .tris
         .par_iter()
@@ -132,14 +137,11 @@ fn assemble_elastic(m: &Model, x: &[Vec3], mat: &MaterialParams, k: &mut BlockMa
             k.blocks[*b] += *h;
         }
     }
-    for (s, idx) in m.bend.iter().zip(&m.bend_blocks) {
+    for s in &m.bend {
         let (e, g) = s.energy_grad(mat.bend, s.nodes.map(|i| x[i as usize]));
         energy += e;
         for i in 0..4 {
             force[s.nodes[i] as usize] -= g[i];
-        }
-        for (ij, b) in idx.iter().enumerate() {
-            k.blocks[*b] += Mat3::IDENTITY * s.hessian_scalar(mat.bend, ij / 4, ij % 4);
         }
     }
     energy
@@ -231,18 +233,19 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         })
         .collect();
     let mut contact_state = state_before;
-    let mut filter = Filter::free(n);
+    let mut filter = Filter::free();
     let mut dv = std::mem::take(&mut ws.dv);
     let mut n_contacts = 0;
     for i in 0..n {
         if let Some((nrm, dvn, _)) = contacts[i] {
             if contact_state[i] == ContactState::Stuck {
                 // Static friction: the node keeps its place on the body (only the push-out is allowed).
-                filter.s[i] = Mat3::ZERO;
+                filter.constrain(i, Mat3::ZERO);
                 dv[i] = nrm * (dvn + state.v[i].dot(nrm)) - state.v[i];
             } else {
-                filter.s[i] = Mat3::IDENTITY - outer(nrm, nrm);
-                dv[i] = filter.s[i] * dv[i] + nrm * dvn;
+                let s = Mat3::IDENTITY - outer(nrm, nrm);
+                filter.constrain(i, s);
+                dv[i] = s * dv[i] + nrm * dvn;
             }
             n_contacts += 1;
         }
