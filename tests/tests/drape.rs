@@ -128,9 +128,13 @@ fn a_bad_sim_config_is_rejected_before_anything_runs() {
         garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]),
         2
     );
-    for bad in [r#"{"sewing_softening": 1.5}"#, r#"{"sewing_softening": 0}"#] {
+    for (bad, field) in [
+        (r#"{"sewing_softening": 1.5}"#, "sewing_softening"),
+        (r#"{"sewing_softening": 0}"#, "sewing_softening"),
+        (r#"{"stiffening_gravity_exponent": -1}"#, "stiffening_gravity_exponent"),
+    ] {
         let err = gf_sim::config::SimConfig::from_json_str(bad).unwrap_err().to_string();
-        assert!(err.starts_with("sewing_softening: must be"), "{bad}: {err}");
+        assert!(err.starts_with(&format!("{field}: must be")), "{bad}: {err}");
     }
     assert!(!out.exists());
     // The 2021 sim-props files are accepted.

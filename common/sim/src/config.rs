@@ -124,6 +124,11 @@ pub struct SimConfig {
     /// waits for them). Gravity is on meanwhile: stiffening without it let tight tops ride up their hips and
     /// fold at the waist; slower (20 steps) let skirts held by their hips slide off.
     pub stiffening_steps: usize,
+    /// While the membrane stiffens (stiffness factor s going from `sewing_softening` to 1), gravity is
+    /// g s^e with this exponent e (0 = full gravity at once). At full gravity the soft waists of bottoms
+    /// stretched over the hips and the garment slid off (8 of 40 random designs at 2 cm); at e = 1 the
+    /// stretched legs of tight pants bunched up as they contracted under too little load.
+    pub stiffening_gravity_exponent: f64,
     /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body. (Friction
     /// is off while sewing, so panels slide around the body.)
     pub sewing_damping_factor: f64,
@@ -172,6 +177,7 @@ impl Default for SimConfig {
             sewing_max_pull: 8.0,
             sewing_softening: 0.1,
             stiffening_steps: 8,
+            stiffening_gravity_exponent: 0.5,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
             sewing_cg_max_iterations: 100,
@@ -272,6 +278,7 @@ impl SimConfig {
             ("material.friction", self.material.friction),
             ("material.compression_ratio", self.material.compression_ratio),
             ("non_static_fraction", self.non_static_fraction),
+            ("stiffening_gravity_exponent", self.stiffening_gravity_exponent),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

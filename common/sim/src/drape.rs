@@ -193,13 +193,16 @@ pub fn drape_observed(
         let mut rebuild = false;
         while log.steps < cfg.max_steps {
             // A membrane softened for sewing regains its stiffness over the first steps (geometrically), under
-            // gravity: a sudden return would snap the stretched cloth into folds.
+            // gravity growing with it: a sudden return would snap the stretched cloth into folds, and full
+            // gravity on the soft cloth would stretch it down the body.
             let stiffening = log.steps < cfg.stiffening_steps && softness < 1.0;
             if stiffening {
                 let s = softness.powf(1.0 - log.steps as f64 / cfg.stiffening_steps as f64);
                 p.material.membrane = membrane.softened(s);
+                p.gravity = cfg.gravity * s.powf(cfg.stiffening_gravity_exponent);
             } else {
                 p.material.membrane = membrane;
+                p.gravity = cfg.gravity;
             }
             let r = step(&model, &mut state, collider, &p, &mut ws);
             log.steps += 1;
