@@ -26,6 +26,9 @@ pub struct Material {
     pub stiffness_damping: f64,
     /// Coulomb friction coefficient against the body.
     pub friction: f64,
+    /// Coulomb friction coefficient between layers of cloth (self-collision impulses; off while sewing).
+    /// Without it, a long tee whose layers touched at the sides swayed at 3 cm/s for 600 steps.
+    pub self_friction: f64,
 }
 
 impl Default for Material {
@@ -39,6 +42,7 @@ impl Default for Material {
             air_damping: 2.0,
             stiffness_damping: 0.1,
             friction: 0.3,
+            self_friction: 0.3,
         }
     }
 }
@@ -276,6 +280,7 @@ impl SimConfig {
             ("material.air_damping", self.material.air_damping),
             ("material.stiffness_damping", self.material.stiffness_damping),
             ("material.friction", self.material.friction),
+            ("material.self_friction", self.material.self_friction),
             ("material.compression_ratio", self.material.compression_ratio),
             ("non_static_fraction", self.non_static_fraction),
             ("stiffening_gravity_exponent", self.stiffening_gravity_exponent),

@@ -114,6 +114,7 @@ pub fn drape_observed(
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     p.material.friction = 0.0;
+    p.material.self_friction = 0.0;
     // A soft membrane while sewing: a tight fit stretches as a whole to close its seams, instead of the
     // weld stretching the edges next to them (see `SimConfig::sewing_softening`).
     let membrane = p.material.membrane;

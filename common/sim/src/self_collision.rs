@@ -6,7 +6,8 @@
 //! faster than the thickness per step, as in sewing, used to pass through each other). Candidates come from
 //! a uniform spatial hash of the triangles' swept boxes, rebuilt every step. Pairs are found in parallel and
 //! resolved one after the other in node order, so the result does not depend on the thread count; impulses
-//! are equal and opposite, so momentum is kept.
+//! are equal and opposite, so momentum is kept. Each impulse carries Coulomb friction: the pair's relative
+//! tangential velocity drops by at most mu times its normal velocity change, never reversing.
 
 use crate::math::Vec3;
 use crate::model::Model;
@@ -35,8 +36,9 @@ const MAX_LOOKAHEAD_CM: f64 = 1.5;
 /// Changes `v` so that node-triangle pairs closer than `thickness` stop approaching and separate gently,
 /// and pairs farther apart approach no closer than `thickness` during the step (the step's motion is
 /// looked ahead, so layers moving faster than the thickness per step do not pass through each other);
-/// `x` are the positions at the start of the step, `h` the time step. Returns the number of close pairs.
-pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> usize {
+/// `x` are the positions at the start of the step, `h` the time step. Each impulse also slows the pair's
+/// relative sliding by Coulomb friction with coefficient `friction`. Returns the number of close pairs.
+pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f64, h: f64) -> usize {
     if thickness <= 0.0 || m.tris.is_empty() {
         return 0;
     }
@@ -106,9 +108,16 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, h: f64) -> u
             active = true;
             let denom = inv_m(r.node) + (0..3).map(|k| r.w[k] * r.w[k] * inv_m(tri[k])).sum::<f64>();
             let j = (r.target - vn) / denom;
-            v[r.node as usize] += r.n * (j * inv_m(r.node));
+            // Friction (Bridson et al. 2002): the relative tangential velocity drops by at most mu times the
+            // normal velocity change, never reversing.
+            let vrel = v[r.node as usize] - vq;
+            let vt = vrel - r.n * vrel.dot(r.n);
+            let st = vt.length();
+            let jt = if st > 1e-12 { (friction * (r.target - vn)).min(st) / denom } else { 0.0 };
+            let imp = r.n * j - if st > 1e-12 { vt * (jt / st) } else { Vec3::ZERO };
+            v[r.node as usize] += imp * inv_m(r.node);
             for k in 0..3 {
-                v[tri[k] as usize] -= r.n * (j * r.w[k] * inv_m(tri[k]));
+                v[tri[k] as usize] -= imp * (r.w[k] * inv_m(tri[k]));
             }
         }
         if !active {
@@ -150,7 +159,7 @@ mod tests {
     fn approaching_layers_stop_and_separate() {
         let (h, thickness) = (1.0 / 30.0, 0.25);
         let (m, x, mut v) = two_sheets(0.1, 30.0);
-        assert!(repel(&m, &x, &mut v, thickness, h) > 0);
+        assert!(repel(&m, &x, &mut v, thickness, 0.0, h) > 0);
         for (p, v) in x.iter().zip(&v) {
             if p.y > 0.05 {
                 // The upper layer no longer moves down through the lower one ...
@@ -173,7 +182,7 @@ mod tests {
         // 0.5 cm apart at 30 cm/s: 1 cm in a step, through the lower layer without the look-ahead.
         let (h, thickness) = (1.0 / 30.0, 0.25);
         let (m, x, mut v) = two_sheets(0.5, 30.0);
-        assert_eq!(repel(&m, &x, &mut v, thickness, h), 0, "no pair is closer than the thickness yet");
+        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, h), 0, "no pair is closer than the thickness yet");
         let gap_after = |x: &[Vec3], v: &[Vec3]| {
             let (up, low): (Vec<_>, Vec<_>) = x.iter().zip(v).partition(|(p, _)| p.y > 0.25);
             let lowest_up = up.iter().map(|(p, v)| p.y + v.y * h).fold(f64::INFINITY, f64::min);
@@ -193,18 +202,46 @@ mod tests {
         // 0.5 cm apart at 3 cm/s: 0.1 cm in a step, still outside the thickness.
         let (m, x, mut v) = two_sheets(0.5, 3.0);
         let before = v.clone();
-        assert_eq!(repel(&m, &x, &mut v, thickness, h), 0);
+        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, h), 0);
         assert_eq!(v, before);
         // Close but already separating fast enough: pairs are found, velocities kept.
         let (m, x, mut v) = two_sheets(0.1, -30.0);
         let before = v.clone();
-        assert!(repel(&m, &x, &mut v, thickness, h) > 0);
+        assert!(repel(&m, &x, &mut v, thickness, 0.0, h) > 0);
         assert_eq!(v, before);
+    }
+
+    #[test]
+    fn friction_slows_layers_sliding_over_each_other() {
+        let (h, thickness) = (1.0 / 30.0, 0.25);
+        // The upper layer presses down at 30 cm/s and slides along x at 20 cm/s.
+        let (m, x, v0) = two_sheets(0.1, 30.0);
+        let upper = |i: usize| x[i].y > 0.05;
+        let v0: Vec<Vec3> =
+            (0..m.n).map(|i| if upper(i) { v0[i] + Vec3::new(20.0, 0.0, 0.0) } else { v0[i] }).collect();
+        let momentum = |v: &[Vec3]| (0..m.n).map(|i| v[i] * m.mass[i]).sum::<Vec3>();
+        let mean_x = |v: &[Vec3], up: bool| {
+            let s: Vec<f64> = (0..m.n).filter(|&i| upper(i) == up).map(|i| v[i].x).collect();
+            s.iter().sum::<f64>() / s.len() as f64
+        };
+        let mut free = v0.clone();
+        repel(&m, &x, &mut free, thickness, 0.0, h);
+        let mut v = v0.clone();
+        assert!(repel(&m, &x, &mut v, thickness, 0.5, h) > 0);
+        let (up, low) = (mean_x(&v, true), mean_x(&v, false));
+        let (up_free, low_free) = (mean_x(&free, true), mean_x(&free, false));
+        assert!(
+            up < up_free - 1.0 && low > low_free + 0.5,
+            "no drag: upper {up} vs {up_free}, lower {low} vs {low_free}"
+        );
+        assert!(up >= low, "friction never reverses the sliding: upper {up}, lower {low}");
+        assert!((momentum(&free) - momentum(&v0)).length() < 1e-12, "momentum kept without friction");
+        assert!((momentum(&v) - momentum(&v0)).length() < 1e-12, "momentum kept");
     }
 
     #[test]
     fn a_flat_sheet_does_not_repel_itself() {
         let (m, x, mut v) = two_sheets(10.0, 5.0);
-        assert_eq!(repel(&m, &x, &mut v, 0.25, 1.0 / 30.0), 0);
+        assert_eq!(repel(&m, &x, &mut v, 0.25, 0.0, 1.0 / 30.0), 0);
     }
 }

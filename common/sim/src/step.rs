@@ -58,6 +58,7 @@ pub struct MaterialParams {
     pub air_damping: f64,
     pub stiffness_damping: f64,
     pub friction: f64,
+    pub self_friction: f64,
 }
 
 impl From<&Material> for MaterialParams {
@@ -68,6 +69,7 @@ impl From<&Material> for MaterialParams {
             air_damping: m.air_damping,
             stiffness_damping: m.stiffness_damping,
             friction: m.friction,
+            self_friction: m.self_friction,
         }
     }
 }
@@ -296,7 +298,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         }
         state.v[i] = v;
     }
-    let self_contacts = crate::self_collision::repel(m, &state.x, &mut state.v, p.self_thickness, h);
+    let self_contacts = crate::self_collision::repel(m, &state.x, &mut state.v, p.self_thickness, mat.self_friction, h);
     let mut kinetic = 0.0;
     for i in 0..n {
         let v = state.v[i];
