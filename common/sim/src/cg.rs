@@ -19,7 +19,7 @@ impl Filter {
         Self::default()
     }
 
-    /// Restrict node `i` to the directions of `s`.
+    /// Restrict node `i` to the directions of `s` (once per node).
     pub fn constrain(&mut self, i: usize, s: Mat3) {
         self.constrained.push((i as u32, s));
     }
