@@ -306,3 +306,32 @@ fn every_flag_the_deploy_files_use_exists() {
         }
     }
 }
+
+/// README's first command is `cargo run --release -- ...` from the top: cargo must pick the garmentfarm
+/// binary there (the workspace has a second one, the farm tests' executor).
+#[test]
+fn readme_cargo_run_picks_the_garmentfarm_binary() {
+    let root = gf_tests::root();
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let first = readme.lines().find(|l| l.trim_start().starts_with("cargo ")).expect("a cargo command in README.md");
+    assert!(first.trim_start().starts_with("cargo run --release -- "), "README's first command: {first}");
+    let out = Command::new(env!("CARGO"))
+        .args(["metadata", "--no-deps", "--format-version", "1", "--offline"])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "cargo metadata: {}", String::from_utf8_lossy(&out.stderr));
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let defaults: Vec<&str> =
+        meta["workspace_default_members"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let bins: Vec<&str> = meta["packages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| defaults.contains(&p["id"].as_str().unwrap()))
+        .flat_map(|p| p["targets"].as_array().unwrap().iter())
+        .filter(|t| t["kind"].as_array().unwrap().iter().any(|k| k == "bin"))
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(bins, ["garmentfarm"], "binaries `cargo run` chooses from at the top");
+}
