@@ -187,8 +187,9 @@ fn cell_of(p: Vec3, inv_cell_size: f64) -> [i64; 3] {
     [(p.x * inv_cell_size).floor() as i64, (p.y * inv_cell_size).floor() as i64, (p.z * inv_cell_size).floor() as i64]
 }
 
+/// Cells of the block `lo..=hi`, saturating: two axes of 2^64 cells each would wrap a plain product to 0.
 fn cell_count(lo: [i64; 3], hi: [i64; 3]) -> u128 {
-    (0..3).map(|a| (hi[a] as i128 - lo[a] as i128 + 1).max(0) as u128).product()
+    (0..3).map(|a| (hi[a] as i128 - lo[a] as i128 + 1).max(0) as u128).fold(1, u128::saturating_mul)
 }
 
 /// Teschner's prime hash, then a Fibonacci multiply so the top bits (the bucket) mix all three coordinates.
@@ -263,6 +264,9 @@ mod tests {
             SpatialHash::from_aabbs(1e-3, &[Aabb::new(Vec3::ZERO, Vec3::ONE)]),
             Err(GeomError::TooManyCells { index: 0, .. })
         ));
+        // 2^64 cells on two axes (coordinates saturate): the count must not wrap to 0 and let the build try.
+        let huge = Aabb::new(Vec3::new(-1e300, -1e300, 0.0), Vec3::new(1e300, 1e300, 0.0));
+        assert!(matches!(SpatialHash::from_aabbs(1.0, &[huge]), Err(GeomError::TooManyCells { index: 0, .. })));
         let with_empty = SpatialHash::from_aabbs(1.0, &[Aabb::EMPTY, Aabb::from_point(Vec3::ONE)]).unwrap();
         with_empty.query(&Aabb::new(Vec3::splat(-10.0), Vec3::splat(10.0)), &mut out);
         assert_eq!(out, vec![1]);
