@@ -113,8 +113,8 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f6
             let vrel = v[r.node as usize] - vq;
             let vt = vrel - r.n * vrel.dot(r.n);
             let st = vt.length();
-            let jt = if st > 1e-12 { (friction * (r.target - vn)).min(st) / denom } else { 0.0 };
-            let imp = r.n * j - if st > 1e-12 { vt * (jt / st) } else { Vec3::ZERO };
+            let drag = if st > 1e-12 { vt * ((friction * (r.target - vn)).min(st) / denom / st) } else { Vec3::ZERO };
+            let imp = r.n * j - drag;
             v[r.node as usize] += imp * inv_m(r.node);
             for k in 0..3 {
                 v[tri[k] as usize] -= imp * (r.w[k] * inv_m(tri[k]));
