@@ -122,3 +122,30 @@ fn same_result_for_one_and_two_threads() {
         assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits));
     }
 }
+
+#[test]
+fn cloth_pressed_onto_the_underside_of_a_sphere_does_not_sink_in() {
+    // A flat sheet wrapped 10 % stretched around a small ball, from below and past its equator, at half the
+    // contact thickness: the tension presses it onto the ball while gravity pulls most of it off. A contact
+    // test that trusted gravity alone let the cloth sink to the surface (and the push back out fed energy
+    // into it every step); the contacts must keep it in the band.
+    let cfg = SimConfig::default();
+    let sphere = Sphere { centre: Vec3::ZERO, radius: 6.0 };
+    let mut g = sheet(20.0, 0.0, 1.0);
+    let lift = sphere.radius + 0.5 * cfg.thickness_cm;
+    for p in &mut g.positions {
+        let (rho, angle) = ((p.x * p.x + p.z * p.z).sqrt(), p.z.atan2(p.x));
+        let theta = 1.1 * rho / sphere.radius;
+        *p = Vec3::new(theta.sin() * angle.cos(), -theta.cos(), theta.sin() * angle.sin()) * lift;
+    }
+    let weld = WeldMap::identity(g.uv.len());
+    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+    let mut ws = Workspace::new(&m);
+    let p = params(&cfg, cfg.gravity);
+    for k in 0..40 {
+        step(&m, &mut s, &sphere, &p, &mut ws);
+        let closest = s.x.iter().map(|x| x.length() - sphere.radius).fold(f64::INFINITY, f64::min);
+        assert!(closest > 0.3 * cfg.thickness_cm, "step {k}: a node {closest} cm from the ball");
+    }
+}

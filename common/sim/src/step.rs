@@ -209,7 +209,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     let gravity_dv = Vec3::new(0.0, -p.gravity * h, 0.0);
     let state_before = std::mem::take(&mut ws.contact);
     // (normal, prescribed normal velocity change, normal velocity change the body supplies against the
-    // approach and gravity: the friction budget).
+    // predicted approach: the friction budget).
     let contacts: Vec<Option<(Vec3, f64, f64)>> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -217,15 +217,22 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             if state_before[i] == ContactState::Released {
                 return None;
             }
-            // Predicted velocity with gravity, the dominant external force, decides whether the node would
-            // enter the thickness band this step.
-            let vp = v + gravity_dv;
-            let reach = 2.0 * p.thickness + vp.length() * h;
+            // Two predictions of the velocity decide whether the node would enter (or stay in) the thickness
+            // band this step: with gravity, the dominant external force, and one Jacobi step of the system, so
+            // that the cloth's forces count too. Either one approaching the body makes a contact; whether the
+            // body then really pushes is the impulse's to say (below). Gravity alone is not enough: on a
+            // surface facing down it pulls the node off while the cloth's tension presses it on harder; such
+            // a node, let free, ended inside every step and the push back out fed energy into the garment (a
+            // skirt's sway grew for hundreds of steps). The Jacobi step alone misses where the neighbours'
+            // motion presses the node on (waists slid off hips).
+            let vg = v + gravity_dv;
+            let vj = v + ws.a.blocks[m.diag_blocks[i]].inverse() * b[i];
+            let reach = 2.0 * p.thickness + vg.length().max(vj.length()) * h;
             if ws.outside[i] >= reach {
                 return None;
             }
             let pr = collider.proximity(x, reach)?;
-            let vn_pred = vp.dot(pr.normal);
+            let vn_pred = vg.dot(pr.normal).min(vj.dot(pr.normal));
             if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
                 return None;
             }
