@@ -20,7 +20,8 @@ pub struct Material {
     /// at the scale of the mesh, where edges pass through faces two rings away (the self-collision works on
     /// node-face pairs).
     pub bend: f64,
-    /// Mass-proportional damping (1/s): slows every motion, including falling.
+    /// Mass-proportional damping (1/s): slows every motion, including falling. At 2/s the loose fronts of wide
+    /// jackets still swung after 600 steps (2 of 3 random jacket designs at 1.25 cm failed the static rule).
     pub air_damping: f64,
     /// Stiffness-proportional (Rayleigh) damping (s): damps stretch and bending oscillations only.
     pub stiffness_damping: f64,
@@ -39,7 +40,7 @@ impl Default for Material {
             shear: 6.0,
             compression_ratio: 0.05,
             bend: 0.06,
-            air_damping: 2.0,
+            air_damping: 4.0,
             stiffness_damping: 0.1,
             friction: 0.3,
             self_friction: 0.3,
