@@ -16,6 +16,13 @@ pub struct Material {
     pub shear: f64,
     /// Factor on stretch when compressed; small so cloth buckles instead of resisting.
     pub compression_ratio: f64,
+    /// Strain beyond which the membrane stiffens (fabrics lock up once their yarns are straight).
+    pub lockup_strain: f64,
+    /// Added stretch stiffness beyond `lockup_strain`, as a factor of `stretch` (0: linear cloth; 2: three
+    /// times as stiff). Linear cloth let the waists of heavy flared skirts stretch 25 % over the hips (4 of 40
+    /// random designs at 2 cm slid off); at 5 the gathered waistbands of `wb_pants_straight`, welded from
+    /// 14 cm apart, folded into fins at the centre front.
+    pub lockup_ratio: f64,
     /// Bending stiffness (kg cm^2/s^2; 0.06 = 6e-6 N m, a medium cotton). At 0.02 compressed cloth crumpled
     /// at the scale of the mesh, where edges pass through faces two rings away (the self-collision works on
     /// node-face pairs).
@@ -39,6 +46,8 @@ impl Default for Material {
             stretch: 60.0,
             shear: 6.0,
             compression_ratio: 0.05,
+            lockup_strain: 0.1,
+            lockup_ratio: 2.0,
             bend: 0.06,
             air_damping: 4.0,
             stiffness_damping: 0.1,
@@ -161,7 +170,11 @@ pub struct SimConfig {
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
-    /// Conjugate gradients: relative tolerance and iteration cap.
+    /// Conjugate gradients: relative tolerance and iteration cap. The solve starts from the last step's
+    /// velocity change; where it stops at the cap, the part left unsolved repeats that change, so the slow
+    /// modes of large garments (a loose flap, a wide sleeve) kept swinging: at 100 iterations a tee's side flap
+    /// swung at up to 80 cm/s after 600 steps, and 4 of 10 random tees and jackets (seed 1, 1.25 cm) failed
+    /// the static rule. At 200 all four come to rest in 31-88 steps.
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
     pub material: Material,
@@ -196,7 +209,7 @@ impl Default for SimConfig {
             thickness_cm: 0.3,
             self_thickness_cm: 0.25,
             cg_tolerance: 1e-3,
-            cg_max_iterations: 100,
+            cg_max_iterations: 200,
             material: Material::default(),
             thresholds: Thresholds::default(),
         }
@@ -283,6 +296,8 @@ impl SimConfig {
             ("material.friction", self.material.friction),
             ("material.self_friction", self.material.self_friction),
             ("material.compression_ratio", self.material.compression_ratio),
+            ("material.lockup_strain", self.material.lockup_strain),
+            ("material.lockup_ratio", self.material.lockup_ratio),
             ("non_static_fraction", self.non_static_fraction),
             ("stiffening_gravity_exponent", self.stiffening_gravity_exponent),
         ];

@@ -1,5 +1,6 @@
 //! Membrane energy of one triangle: Baraff-Witkin stretch and shear on the flat 2D rest shape
-//! (Baraff & Witkin 1998), softer in compression so buckling does not stiffen the solve, with a
+//! (Baraff & Witkin 1998), softer in compression so buckling does not stiffen the solve, stiffer beyond a
+//! lock-up strain (as fabrics are once their yarns are straight), with a
 //! positive-semi-definite Hessian (exact eigen-clamping for stretch, Gauss-Newton for shear).
 
 use crate::math::{outer, Mat2, Mat3, Vec2, Vec3};
@@ -35,6 +36,10 @@ pub struct MembraneMaterial {
     pub shear: f64,
     /// Factor on the stretch stiffness when a direction is compressed (< 1 lets cloth buckle).
     pub compression_ratio: f64,
+    /// Strain beyond which the cloth stiffens (woven and knitted fabrics lock up once their yarns are
+    /// straight), and the added stiffness there as a factor of `stretch` (0: linear).
+    pub lockup_strain: f64,
+    pub lockup_ratio: f64,
 }
 
 impl MembraneMaterial {
@@ -44,11 +49,20 @@ impl MembraneMaterial {
     }
 }
 
-/// phi(s) = (s - 1)^2 in tension, ratio * (s - 1)^2 in compression; returns (phi, phi', phi'').
+/// phi(s) = (s - 1)^2 in tension, plus r (s - 1 - e)^2 beyond the lock-up strain e, and
+/// compression_ratio * (s - 1)^2 in compression; returns (phi, phi', phi''). C1 at both joins, and convex.
 #[inline]
-fn phi(s: f64, ratio: f64) -> (f64, f64, f64) {
-    let k = if s >= 1.0 { 1.0 } else { ratio };
-    (k * (s - 1.0) * (s - 1.0), 2.0 * k * (s - 1.0), 2.0 * k)
+fn phi(s: f64, m: &MembraneMaterial) -> (f64, f64, f64) {
+    let k = if s >= 1.0 { 1.0 } else { m.compression_ratio };
+    let (mut f, mut f1, mut f2) = (k * (s - 1.0) * (s - 1.0), 2.0 * k * (s - 1.0), 2.0 * k);
+    let beyond = s - 1.0 - m.lockup_strain;
+    if beyond > 0.0 && m.lockup_ratio > 0.0 {
+        let r = m.lockup_ratio;
+        f += r * beyond * beyond;
+        f1 += 2.0 * r * beyond;
+        f2 += 2.0 * r;
+    }
+    (f, f1, f2)
 }
 
 /// Energy, gradient (per corner) and 3x3 Hessian blocks (row-major corners) of one triangle.
@@ -78,7 +92,7 @@ pub fn evaluate(rest: &TriangleRest, m: &MembraneMaterial, x: [Vec3; 3], project
             continue;
         }
         let n = w / s;
-        let (f, f1, f2) = phi(s, m.compression_ratio);
+        let (f, f1, f2) = phi(s, m);
         let k = 0.5 * m.stretch * a;
         energy += k * f;
         gw[d] += n * (k * f1);
@@ -124,7 +138,8 @@ mod tests {
     use super::*;
     use crate::fd_check::{check_element, random_positions};
 
-    const MAT: MembraneMaterial = MembraneMaterial { stretch: 300.0, shear: 40.0, compression_ratio: 0.1 };
+    const MAT: MembraneMaterial =
+        MembraneMaterial { stretch: 300.0, shear: 40.0, compression_ratio: 0.1, lockup_strain: 0.1, lockup_ratio: 5.0 };
 
     fn rest() -> TriangleRest {
         TriangleRest::new(Vec2::new(0.0, 0.0), Vec2::new(1.3, 0.1), Vec2::new(0.4, 1.1)).unwrap()
@@ -144,12 +159,40 @@ mod tests {
 
     #[test]
     fn gradient_and_hessian_match_finite_differences() {
-        for seed in 0..20 {
-            let x = random_positions::<3>(seed, 1.0);
+        // Random shapes, and shapes near the rest shape stretched 25 % (beyond the lock-up strain).
+        let rest_corners = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.3, 0.1, 0.0), Vec3::new(0.4, 1.1, 0.0)];
+        for seed in 0..40 {
+            let x = if seed < 20 {
+                random_positions::<3>(seed, 1.0)
+            } else {
+                let d = random_positions::<3>(seed, 0.05);
+                std::array::from_fn(|i| {
+                    rest_corners[i] * 1.25 + d[i] - Vec3::new(i as f64 * 0.9, (i % 2) as f64 * 0.8, 0.0)
+                })
+            };
             check_element(x, |x| {
                 let e = evaluate(&rest(), &MAT, x, false);
                 (e.energy, e.grad.to_vec(), e.hess.to_vec())
             });
+        }
+    }
+
+    #[test]
+    fn stretch_stiffens_beyond_the_lockup_strain() {
+        // A right triangle stretched along u only: the force grows as k e below the lock-up strain and as
+        // k (e + r (e - e0)) beyond it; nothing changes in compression.
+        let r = TriangleRest::new(Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)).unwrap();
+        let linear = MembraneMaterial { lockup_ratio: 0.0, ..MAT };
+        let force = |m: &MembraneMaterial, strain: f64| {
+            let x = [Vec3::ZERO, Vec3::new(1.0 + strain, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+            evaluate(&r, m, x, true).grad[1].x
+        };
+        for strain in [-0.2, 0.05, 0.1] {
+            assert!((force(&MAT, strain) - force(&linear, strain)).abs() < 1e-9, "strain {strain}");
+        }
+        for strain in [0.15, 0.3] {
+            let want = (strain + MAT.lockup_ratio * (strain - MAT.lockup_strain)) / strain;
+            assert!((force(&MAT, strain) / force(&linear, strain) - want).abs() < 1e-9, "strain {strain}");
         }
     }
 

@@ -64,7 +64,13 @@ pub struct MaterialParams {
 impl From<&Material> for MaterialParams {
     fn from(m: &Material) -> Self {
         Self {
-            membrane: MembraneMaterial { stretch: m.stretch, shear: m.shear, compression_ratio: m.compression_ratio },
+            membrane: MembraneMaterial {
+                stretch: m.stretch,
+                shear: m.shear,
+                compression_ratio: m.compression_ratio,
+                lockup_strain: m.lockup_strain,
+                lockup_ratio: m.lockup_ratio,
+            },
             bend: m.bend,
             air_damping: m.air_damping,
             stiffness_damping: m.stiffness_damping,
