@@ -132,6 +132,8 @@ fn a_bad_sim_config_is_rejected_before_anything_runs() {
         (r#"{"sewing_softening": 1.5}"#, "sewing_softening"),
         (r#"{"sewing_softening": 0}"#, "sewing_softening"),
         (r#"{"stiffening_gravity_exponent": -1}"#, "stiffening_gravity_exponent"),
+        (r#"{"material": {"lockup_strain": -0.1}}"#, "material.lockup_strain"),
+        (r#"{"material": {"lockup_ratio": -2}}"#, "material.lockup_ratio"),
     ] {
         let err = gf_sim::config::SimConfig::from_json_str(bad).unwrap_err().to_string();
         assert!(err.starts_with(&format!("{field}: must be")), "{bad}: {err}");

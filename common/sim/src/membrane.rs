@@ -141,14 +141,23 @@ mod tests {
     const MAT: MembraneMaterial =
         MembraneMaterial { stretch: 300.0, shear: 40.0, compression_ratio: 0.1, lockup_strain: 0.1, lockup_ratio: 5.0 };
 
+    /// The test triangle's pattern corners.
+    const CORNERS: [[f64; 2]; 3] = [[0.0, 0.0], [1.3, 0.1], [0.4, 1.1]];
+
     fn rest() -> TriangleRest {
-        TriangleRest::new(Vec2::new(0.0, 0.0), Vec2::new(1.3, 0.1), Vec2::new(0.4, 1.1)).unwrap()
+        let [a, b, c] = CORNERS.map(Vec2::from);
+        TriangleRest::new(a, b, c).unwrap()
+    }
+
+    /// The rest shape laid flat in 3D, scaled by `stretch`.
+    fn flat(stretch: f64) -> [Vec3; 3] {
+        CORNERS.map(|[u, v]| Vec3::new(u, v, 0.0) * stretch)
     }
 
     #[test]
     fn rest_shape_has_zero_energy_and_force() {
         let r = rest();
-        let x = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.3, 0.1, 0.0), Vec3::new(0.4, 1.1, 0.0)];
+        let x = flat(1.0);
         // Rotate and translate rigidly: still at rest.
         let q = glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1);
         let x = x.map(|p| q * p + Vec3::new(3.0, -2.0, 5.0));
@@ -160,15 +169,14 @@ mod tests {
     #[test]
     fn gradient_and_hessian_match_finite_differences() {
         // Random shapes, and shapes near the rest shape stretched 25 % (beyond the lock-up strain).
-        let rest_corners = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.3, 0.1, 0.0), Vec3::new(0.4, 1.1, 0.0)];
         for seed in 0..40 {
             let x = if seed < 20 {
                 random_positions::<3>(seed, 1.0)
             } else {
-                let d = random_positions::<3>(seed, 0.05);
-                std::array::from_fn(|i| {
-                    rest_corners[i] * 1.25 + d[i] - Vec3::new(i as f64 * 0.9, (i % 2) as f64 * 0.8, 0.0)
-                })
+                // random_positions' noise alone: the same call without noise gives its base shape.
+                let (noisy, base) = (random_positions::<3>(seed, 0.05), random_positions::<3>(seed, 0.0));
+                let stretched = flat(1.25);
+                std::array::from_fn(|i| stretched[i] + noisy[i] - base[i])
             };
             check_element(x, |x| {
                 let e = evaluate(&rest(), &MAT, x, false);
