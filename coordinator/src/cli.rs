@@ -242,6 +242,10 @@ pub struct BenchScenariosArgs {
     /// Keep every drape's outputs here (default: a scratch folder, removed).
     #[arg(long)]
     pub keep: Option<PathBuf>,
+    /// Fabric presets, comma-separated (`denim,cotton_jersey`): the whole set once per fabric (default: the
+    /// sim config's fabric).
+    #[arg(long, value_delimiter = ',')]
+    pub fabrics: Vec<String>,
 }
 
 #[derive(Debug, Args)]

@@ -10,6 +10,7 @@ pub mod commands;
 pub mod dataset;
 pub mod error;
 pub mod farm;
+pub mod terminal;
 
 pub use error::CommandError;
 
@@ -45,7 +46,9 @@ where
 
 fn init_logging(format: LogFormat) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
-    let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let builder =
+        tracing_subscriber::fmt().with_env_filter(filter).with_ansi(ansi).with_writer(crate::terminal::MakeLogWriter);
     match format {
         LogFormat::Text => drop(builder.try_init()),
         LogFormat::Json => drop(builder.json().try_init()),
@@ -107,15 +110,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         Command::Bench(BenchCommand::Render(args)) => crate::commands::bench_stages::render(&args)?,
         Command::Run(args) => {
             let r = crate::commands::run::run(&args)?;
-            println!(
-                "dataset {} complete: {} garments, {} tasks done, {} dead letters, {} skipped, in {:.1} s",
-                args.output.display(),
-                r.garments,
-                r.tasks_done,
-                r.dead,
-                r.skipped,
-                r.seconds
-            );
+            println!("{}", r.text(&args.output));
         }
         Command::Coordinator(args) => crate::commands::coordinator::run(&args)?,
         Command::Worker(args) => {

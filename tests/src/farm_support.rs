@@ -80,7 +80,8 @@ pub struct Proc {
 }
 
 impl Proc {
-    /// Start `exe args` with JSON logs to `log` and extra environment.
+    /// Start `exe args` with JSON logs to `log` and extra environment. The per-task lines the tests look
+    /// for (`leased`, `completion acknowledged`) are at debug level: asked for here.
     pub fn start(exe: &Path, args: &[String], log: &Path, env: &[(&str, String)]) -> Proc {
         if let Some(d) = log.parent() {
             std::fs::create_dir_all(d).unwrap();
@@ -88,6 +89,7 @@ impl Proc {
         let f = std::fs::File::create(log).unwrap();
         let mut c = Command::new(exe);
         c.args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::from(f));
+        c.env("RUST_LOG", "info,gf_worker=debug");
         for (k, v) in env {
             c.env(k, v);
         }

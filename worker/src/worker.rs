@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 use tonic::Code;
-use tracing::{info, info_span, warn, Instrument};
+use tracing::{debug, info, info_span, warn, Instrument};
 
 /// What to do with running tasks when asked to stop (SIGTERM, Slurm's `--signal`, Kubernetes' pod stop).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -302,7 +302,7 @@ async fn run_task(ctx: &Arc<Ctx>, client: &mut FarmClient, task: LeasedTask, slo
     let at = task.at.clone();
     let span = info_span!("task", task = %at.task, stage = %at.task.stage, attempt = at.attempt.0, worker = %ctx.opts.worker_id, slot);
     async {
-        info!("leased");
+        debug!("leased");
         let dir = ctx.opts.scratch.join(format!("{}-{}-{}", at.task.garment, at.task.stage, at.attempt));
         let _ = std::fs::remove_dir_all(&dir);
         let result = run_task_in(ctx, client, &task, &dir).await;
@@ -464,7 +464,7 @@ async fn deliver(
     .await?;
     let duplicate = r.into_inner().duplicate;
     ctx.completed.fetch_add(1, Ordering::Relaxed);
-    info!(duplicate, seconds, "completion acknowledged");
+    debug!(duplicate, seconds, "completion acknowledged");
     Ok(())
 }
 

@@ -21,6 +21,8 @@ pub struct MeshCollider {
     corner_edges: Vec<[u32; 2]>,
     /// Per body vertex: is there room for cloth over it (see [`NO_ROOM_CM`])?
     room: Vec<bool>,
+    /// The floor the body stands on (the plane y = height), if any.
+    floor: Option<f64>,
 }
 
 impl MeshCollider {
@@ -56,7 +58,19 @@ impl MeshCollider {
             .map(|e| e.map(|v| corner_of[v as usize]))
             .filter(|e| e[0] != u32::MAX && e[1] != u32::MAX && e[0] != e[1])
             .collect();
-        Ok(Self { sdf, corners, corner_edges, room })
+        Ok(Self { sdf, corners, corner_edges, room, floor: None })
+    }
+
+    /// The body standing on a floor: the plane through its lowest point (long hems and trouser legs rest
+    /// on it instead of hanging through it). The solid is the union of body and the half-space below.
+    pub fn with_floor(mut self) -> Self {
+        self.floor = self.bvh().mesh().positions.iter().map(|p| p.y).reduce(f64::min);
+        self
+    }
+
+    /// The floor's height, if the body stands on one.
+    pub fn floor(&self) -> Option<f64> {
+        self.floor
     }
 
     pub fn sdf(&self) -> &MeshSdf {
@@ -84,13 +98,18 @@ impl MeshCollider {
 impl Collider for MeshCollider {
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
         // Search deeper than asked so that nodes far inside the body are always found (and pushed out).
-        let s = self.sdf.signed_distance(p, max_distance.max(DEEP_SEARCH_CM))?;
-        if s.distance >= max_distance {
-            return None;
+        let body = self.sdf.signed_distance(p, max_distance.max(DEEP_SEARCH_CM)).and_then(|s| {
+            let normal =
+                if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
+            (s.distance < max_distance).then_some(Proximity { distance: s.distance, normal })
+        });
+        // The union of two solids: the nearer surface (the smaller signed distance) constrains.
+        let floor =
+            self.floor.map(|h| Proximity { distance: p.y - h, normal: Vec3::Y }).filter(|f| f.distance < max_distance);
+        match (body, floor) {
+            (Some(b), Some(f)) => Some(if f.distance < b.distance { f } else { b }),
+            (b, f) => b.or(f),
         }
-        let normal =
-            if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
-        Some(Proximity { distance: s.distance, normal })
     }
 
     fn corners(&self) -> &[(Vec3, Vec3)] {

@@ -3,6 +3,7 @@
 //!
 //! Units: cm, kg, s. Stiffnesses are per unit rest area (kg/s^2 = N/m), bending in kg cm^2/s^2.
 
+use crate::fabric::{FabricRecord, FabricSpec};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -78,7 +79,8 @@ pub struct Thresholds {
     /// under the arm bridges the armpit where sleeve and bodice meet, and reaches 4.7x on the reference tee
     /// although every seam closed.
     pub seam_stretch: f64,
-    /// `slid_off`: fraction of nodes that fell more than `slid_drop_cm` below their lowest start height.
+    /// `slid_off`: fraction of nodes that ended more than `slid_drop_cm` below the lowest point of the garment
+    /// as placed, or that lie on the floor having fallen more than `slid_drop_cm` onto it.
     pub slid_fraction: f64,
     pub slid_drop_cm: f64,
 }
@@ -170,6 +172,9 @@ pub struct SimConfig {
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
+    /// The body stands on a floor (the plane through its lowest point; friction as on the body): long hems
+    /// and trouser legs rest on it instead of hanging through it.
+    pub floor: bool,
     /// Conjugate gradients: relative tolerance and iteration cap. The solve starts from the last step's
     /// velocity change; where it stops at the cap, the part left unsolved repeats that change, so the slow
     /// modes of large garments (a loose flap, a wide sleeve) kept swinging: at 100 iterations a tee's side flap
@@ -178,6 +183,11 @@ pub struct SimConfig {
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
     pub material: Material,
+    /// The fabric per garment (`"fabric"` in the JSON: a preset name, `{"choose": [...]}`, or properties set
+    /// or drawn log-uniform, on top of a preset or of `material`); none = `material` as it is. Resolved per
+    /// garment by [`SimConfig::for_garment`].
+    #[serde(skip)]
+    pub fabric: Option<FabricSpec>,
     pub thresholds: Thresholds,
 }
 
@@ -208,9 +218,11 @@ impl Default for SimConfig {
             max_speed: 300.0,
             thickness_cm: 0.3,
             self_thickness_cm: 0.25,
+            floor: true,
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,
             material: Material::default(),
+            fabric: None,
             thresholds: Thresholds::default(),
         }
     }
@@ -228,13 +240,52 @@ impl SimConfig {
     /// Parse either our JSON form or a 2021 sim-props file (recognised by its top-level `sim.config`).
     pub fn from_json_str(text: &str) -> Result<Self, ConfigError> {
         let v: serde_json::Value = serde_json::from_str(text).map_err(|e| ConfigError::Json(e.to_string()))?;
+        Self::from_json(v)
+    }
+
+    /// The CG iteration cap while draping: `cg_max_iterations` for cloth as stiff for its weight as the
+    /// default material, and more for stiffer cloth, by the square root of the stretch stiffness over the
+    /// area density (CG needs iterations in proportion to the square root of the system's condition
+    /// number, which grows with h^2 k / m). Capped short of convergence, the unsolved part of each step
+    /// repeats the last one: a heavy flared skirt in a 300 N/m jersey still swung after 600 steps at 200
+    /// iterations and came to rest in 129 at 400 (and ran 3 times faster).
+    pub fn draping_cg_max_iterations(&self) -> usize {
+        let d = Material::default();
+        let ratio = (self.material.stretch / self.material.density) / (d.stretch / d.density);
+        (self.cg_max_iterations as f64 * ratio.sqrt().max(1.0)).round() as usize
+    }
+
+    /// [`SimConfig::from_json_str`] of a parsed value.
+    pub fn from_json(mut v: serde_json::Value) -> Result<Self, ConfigError> {
         let cfg = if let Some(c) = v.get("sim").and_then(|s| s.get("config")) {
             Self::from_2021(c)?
         } else {
-            serde_json::from_value(v).map_err(|e| ConfigError::Json(e.to_string()))?
+            let fabric = v.as_object_mut().and_then(|o| o.remove("fabric"));
+            let mut cfg: Self = serde_json::from_value(v).map_err(|e| ConfigError::Json(e.to_string()))?;
+            cfg.fabric = fabric.as_ref().map(FabricSpec::from_json).transpose()?;
+            cfg
         };
         cfg.validate()?;
+        // The fabric's values must be valid too (ranges are positive, so one draw checks the fixed values).
+        if cfg.fabric.is_some() {
+            cfg.for_garment(0).0.validate()?;
+        }
         Ok(cfg)
+    }
+
+    /// The config of one garment: its fabric resolved (a pure function of the config and `seed`), with what
+    /// was chosen, for the garment's stats.
+    pub fn for_garment(&self, seed: u64) -> (SimConfig, FabricRecord) {
+        let mut cfg = self.clone();
+        let record = match cfg.fabric.take() {
+            None => FabricRecord::new(None, &cfg.material),
+            Some(spec) => {
+                let (m, record) = spec.material(&cfg.material, seed);
+                cfg.material = m;
+                record
+            }
+        };
+        (cfg, record)
     }
 
     /// Take what carries over from Qualoth's settings: the static rule (cm per 24 fps frame, L1, per cent

@@ -63,7 +63,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         self_thickness: cfg.self_thickness_cm,
         max_speed: cfg.max_speed,
         cg_tolerance: cfg.cg_tolerance,
-        cg_max_iterations: cfg.cg_max_iterations,
+        cg_max_iterations: cfg.draping_cg_max_iterations(),
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
         static_friction: gravity > 0.0,

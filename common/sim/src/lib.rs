@@ -12,6 +12,7 @@ pub mod cg;
 pub mod collider;
 pub mod config;
 pub mod drape;
+pub mod fabric;
 mod fd_check;
 pub mod math;
 pub mod membrane;

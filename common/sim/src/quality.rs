@@ -36,6 +36,9 @@ pub fn welded_triangles(g: &Garment, d: &Drape) -> Vec<[u32; 3]> {
     g.triangles.iter().map(|t| t.map(|v| d.weld.node_of_vertex[v as usize])).collect()
 }
 
+/// Height above the floor (cm) within which a node lies on it: the contact thickness and a margin.
+const FLOOR_BAND_CM: f64 = 1.0;
+
 /// Measure and judge a drape.
 pub fn check(
     g: &Garment,
@@ -119,9 +122,18 @@ pub fn check(
     if m.self_hits > th.self_hits {
         fail("intersect_self", "self_hits", m.self_hits as f64, th.self_hits as f64);
     }
-    // Slid off: nodes that ended far below the lowest point of the garment as placed.
+    // Slid off: nodes that ended far below the lowest point of the garment as placed (the 2021 rule), or,
+    // on a floor, that fell onto it from higher than that: long garments cannot fall far below their lowest
+    // point once the body stands on a floor, but what slid off lies on it. Every node the 2021 rule counts
+    // is counted here too.
     let start_low = d.start_positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-    let slid = d.positions.iter().filter(|p| p.y < start_low - th.slid_drop_cm).count();
+    let on_floor = |p: &Vec3| body.floor().is_some_and(|f| p.y < f + FLOOR_BAND_CM);
+    let slid = d
+        .positions
+        .iter()
+        .zip(&d.start_positions)
+        .filter(|(p, s)| p.y < start_low - th.slid_drop_cm || (on_floor(p) && s.y - p.y > th.slid_drop_cm))
+        .count();
     m.slid_fraction = slid as f64 / d.positions.len().max(1) as f64;
     if m.slid_fraction > th.slid_fraction {
         fail("slid_off", "slid_fraction", m.slid_fraction, th.slid_fraction);

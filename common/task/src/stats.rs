@@ -34,6 +34,9 @@ pub struct StageStats {
     /// Wall-clock seconds, e.g. `sim_time`, `spf`: timing fields, the only ones allowed to differ between runs.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub timings: BTreeMap<String, f64>,
+    /// Deterministic structured records, e.g. `fabric` (`<section>.stats.<key>.<garment>`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub records: BTreeMap<String, serde_json::Value>,
 }
 
 fn check_key(k: &str) -> Result<(), StatsError> {
@@ -71,6 +74,10 @@ impl StageStats {
         if self.timings.len() > MAX_ENTRIES {
             return Err(StatsError::TooMany("timings"));
         }
+        if self.records.len() > MAX_ENTRIES {
+            return Err(StatsError::TooMany("records"));
+        }
+        self.records.keys().try_for_each(|k| check_key(k))?;
         self.fails.iter().try_for_each(|k| check_key(k))?;
         self.values.keys().try_for_each(|k| check_key(k))?;
         for (k, v) in &self.timings {
@@ -90,7 +97,7 @@ mod tests {
     #[test]
     fn stats_round_trip_and_refuse_bad_keys() {
         let s = StageStats::from_json(
-            r#"{"fails":["static_equilibrium"],"values":{"fin_frame":412},"timings":{"sim_time":3.5}}"#,
+            r#"{"fails":["static_equilibrium"],"values":{"fin_frame":412},"timings":{"sim_time":3.5},"records":{"fabric":{"preset":"denim"}}}"#,
         )
         .unwrap();
         assert_eq!(StageStats::from_json(&s.to_json()).unwrap(), s);

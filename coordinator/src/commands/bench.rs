@@ -191,7 +191,8 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
         for &res in &args.resolutions {
             for &threads in &args.threads {
                 let cfg = gf_sim::config::SimConfig { resolution_cm: res, ..Default::default() };
-                let s = pool(threads)?.install(|| super::drape::drape_file(&spec_path, &body, &cfg, &[], &scratch))?;
+                let s = pool(threads)?
+                    .install(|| super::drape::drape_file(&spec_path, &body, &cfg, &[], None, &scratch))?;
                 let outcome = outcome(&s);
                 let steps = s.steps + s.sewing_steps;
                 println!(
@@ -220,84 +221,118 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
     Ok(())
 }
 
-/// Every template at its defaults and `designs` random designs each: which drape with no failure flag.
+/// Every template at its defaults and `designs` random designs each, once per fabric: which drape with no
+/// failure flag, and how long they take.
 pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let ts = templates_or_default(&args.templates)?;
     let body = bench_body(args.body.as_ref())?;
-    let mut cfg = super::drape::load_config(args.sim.as_deref())?;
-    cfg.resolution_cm = args.resolution;
-    cfg.validate().map_err(|e| CommandError::input(format!("--resolution: {e}")))?;
+    let mut base = super::drape::load_config(args.sim.as_deref())?;
+    base.resolution_cm = args.resolution;
+    base.validate().map_err(|e| CommandError::input(format!("--resolution: {e}")))?;
+    let mut fabrics: Vec<(String, gf_sim::config::SimConfig)> = Vec::new();
+    for name in &args.fabrics {
+        let spec = gf_sim::fabric::FabricSpec::from_json(&serde_json::json!(name))
+            .map_err(|e| CommandError::input(format!("--fabrics: {e}")))?;
+        fabrics.push((name.clone(), gf_sim::config::SimConfig { fabric: Some(spec), ..base.clone() }));
+    }
+    if fabrics.is_empty() {
+        let label = match &base.fabric {
+            Some(gf_sim::fabric::FabricSpec::Preset(p)) => p.name.to_owned(),
+            Some(_) => "sampled".to_owned(),
+            None => "default".to_owned(),
+        };
+        fabrics.push((label, base.clone()));
+    }
     let scratch = args
         .keep
         .clone()
         .unwrap_or_else(|| std::env::temp_dir().join(format!("garmentfarm-bench-scenarios-{}", std::process::id())));
     let start = Instant::now();
-    let (mut defaults_clean, mut designs_clean, mut designs_total) = (0, 0u64, 0u64);
+    let (mut defaults_clean, mut defaults_total, mut designs_clean, mut designs_total) = (0, 0, 0u64, 0u64);
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
-    println!("{:<30} {:>8} {:>9}  {:<40} failure reasons (designs)", "template", "clean", "median s", "default");
-    for t in &ts {
-        let dir = scratch.join(&t.name);
-        std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
-        // Index 0 is the template at its defaults, 1..=designs the random designs.
-        let mut specs = vec![(format!("{}_default", t.name), Some(t.spec.clone()))];
-        for i in 0..args.designs {
-            let s = sample_design(
-                &t.spec,
-                &t.name,
-                sample_seed(args.seed, &t.name, i),
-                IntersectionTest::Curve,
-                DEFAULT_MAX_ATTEMPTS,
-            )
-            .map_err(|e| CommandError::input(format!("{}: {e}", t.name)))?;
-            specs.push((s.name, s.spec));
-        }
-        let (mut clean, mut walls, mut default_outcome) = (0u64, Vec::new(), String::new());
-        let mut template_reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
-        for (k, (name, spec)) in specs.iter().enumerate() {
-            // A design whose values never gave a valid pattern counts as not clean.
-            let Some(spec) = spec else {
-                *template_reasons.entry("pattern_sampling").or_default() += 1;
-                continue;
-            };
-            let spec_path = dir.join(format!("{name}.json"));
-            crate::dataset::atomic::write_atomic(&spec_path, spec.to_json_string().as_bytes(), false)?;
-            let out = dir.join(name);
-            let s = super::drape::drape_file(&spec_path, &body, &cfg, &[], &out)?;
-            walls.push(s.wall_seconds);
-            tracing::info!(template = %t.name, design = %name, outcome = %outcome(&s), wall_s = s.wall_seconds, "scenario");
-            if k == 0 {
-                default_outcome = outcome(&s);
-                defaults_clean += usize::from(s.failures.is_empty());
-                continue;
+    let mut per_fabric = Vec::new();
+    println!(
+        "{:<30} {:<16} {:>8} {:>9}  {:<40} failure reasons (designs)",
+        "template", "fabric", "clean", "median s", "default"
+    );
+    for (fabric, cfg) in &fabrics {
+        let (mut fabric_walls, mut fabric_clean, mut fabric_total) = (Vec::new(), 0u64, 0u64);
+        for t in &ts {
+            let dir = scratch.join(fabric).join(&t.name);
+            std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
+            // Index 0 is the template at its defaults, 1..=designs the random designs.
+            let mut specs = vec![(format!("{}_default", t.name), Some(t.spec.clone()))];
+            for i in 0..args.designs {
+                let s = sample_design(
+                    &t.spec,
+                    &t.name,
+                    sample_seed(args.seed, &t.name, i),
+                    IntersectionTest::Curve,
+                    DEFAULT_MAX_ATTEMPTS,
+                )
+                .map_err(|e| CommandError::input(format!("{}: {e}", t.name)))?;
+                specs.push((s.name, s.spec));
             }
-            clean += u64::from(s.failures.is_empty());
-            for f in &s.failures {
-                *template_reasons.entry(f.reason).or_default() += 1;
+            let (mut clean, mut walls, mut default_outcome) = (0u64, Vec::new(), String::new());
+            let mut template_reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+            for (k, (name, spec)) in specs.iter().enumerate() {
+                // A design whose values never gave a valid pattern counts as not clean.
+                let Some(spec) = spec else {
+                    *template_reasons.entry("pattern_sampling").or_default() += 1;
+                    continue;
+                };
+                let spec_path = dir.join(format!("{name}.json"));
+                crate::dataset::atomic::write_atomic(&spec_path, spec.to_json_string().as_bytes(), false)?;
+                let out = dir.join(name);
+                let s = super::drape::drape_file(&spec_path, &body, cfg, &[], None, &out)?;
+                walls.push(s.wall_seconds);
+                tracing::info!(template = %t.name, %fabric, design = %name, outcome = %outcome(&s), wall_s = s.wall_seconds, "scenario");
+                if k == 0 {
+                    default_outcome = outcome(&s);
+                    defaults_clean += usize::from(s.failures.is_empty());
+                    continue;
+                }
+                clean += u64::from(s.failures.is_empty());
+                for f in &s.failures {
+                    *template_reasons.entry(f.reason).or_default() += 1;
+                }
             }
+            defaults_total += 1;
+            designs_clean += clean;
+            designs_total += args.designs;
+            fabric_clean += clean;
+            fabric_total += args.designs;
+            let listed: Vec<String> = template_reasons.iter().map(|(r, n)| format!("{r} {n}")).collect();
+            for (r, n) in template_reasons {
+                *reasons.entry(r).or_default() += n;
+            }
+            println!(
+                "{:<30} {:<16} {:>5}/{:<2} {:>9.2}  {:<40} {}",
+                t.name,
+                fabric,
+                clean,
+                args.designs,
+                median(walls.clone()),
+                default_outcome,
+                listed.join(", ")
+            );
+            fabric_walls.extend(walls);
         }
-        designs_clean += clean;
-        designs_total += args.designs;
-        let listed: Vec<String> = template_reasons.iter().map(|(r, n)| format!("{r} {n}")).collect();
-        for (r, n) in template_reasons {
-            *reasons.entry(r).or_default() += n;
-        }
-        println!(
-            "{:<30} {:>5}/{:<2} {:>9.2}  {:<40} {}",
-            t.name,
-            clean,
-            args.designs,
-            median(walls),
-            default_outcome,
-            listed.join(", ")
-        );
+        per_fabric.push((fabric.clone(), fabric_clean, fabric_total, fabric_walls));
     }
     if args.keep.is_none() {
         let _ = std::fs::remove_dir_all(&scratch);
     }
+    for (fabric, clean, total, walls) in per_fabric {
+        println!(
+            "fabric {fabric:<16} designs clean {clean}/{total}; drape time median {:.2} s, p95 {:.2} s",
+            median(walls.clone()),
+            percentile(walls, 0.95)
+        );
+    }
     let fraction = if designs_total == 0 { 1.0 } else { designs_clean as f64 / designs_total as f64 };
     println!(
-        "defaults clean: {defaults_clean}/{}; designs clean: {designs_clean}/{designs_total} ({:.1} %, need {:.1} %); {:.0} s",
-        ts.len(),
+        "defaults clean: {defaults_clean}/{defaults_total}; designs clean: {designs_clean}/{designs_total} ({:.1} %, need {:.1} %); {:.0} s",
         100.0 * fraction,
         100.0 * args.min_clean,
         start.elapsed().as_secs_f64()
@@ -306,8 +341,18 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
         let listed: Vec<String> = reasons.iter().map(|(r, n)| format!("{r} {n}")).collect();
         println!("failure reasons over all designs: {}", listed.join(", "));
     }
-    if defaults_clean < ts.len() || fraction < args.min_clean {
+    if defaults_clean < defaults_total || fraction < args.min_clean {
         return Err(CommandError::Other(anyhow::anyhow!("drape scenarios below target")));
     }
     Ok(())
+}
+
+/// The `q` quantile of `v` (nearest rank).
+fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[rank - 1]
 }

@@ -12,6 +12,7 @@ use gf_mesh::AssemblyOptions;
 use gf_pattern::intersect::first_self_intersecting_panel;
 use gf_sim::body_collider::MeshCollider;
 use gf_sim::config::SimConfig;
+use gf_sim::fabric::FabricRecord;
 use gf_sim::quality::{check, Failure};
 use serde_json::json;
 use std::path::Path;
@@ -36,18 +37,22 @@ pub struct DrapeSummary {
     pub steps: usize,
     pub sewing_steps: usize,
     pub wall_seconds: f64,
+    /// The fabric the garment was draped in (the config's fabric resolved for this garment).
+    pub fabric: FabricRecord,
     pub stats: serde_json::Value,
 }
 
-/// Drape `spec_path` on `body` into `out_dir` (the library entry point behind the command).
+/// Drape `spec_path` on `body` into `out_dir` (the library entry point behind the command). The fabric of a
+/// config that samples one is drawn from `seed` (the farm's stage seed; none = from the garment's name).
 pub fn drape_file(
     spec_path: &Path,
     body: &Body,
     cfg: &SimConfig,
     flip_seams: &[usize],
+    seed: Option<u64>,
     out_dir: &Path,
 ) -> Result<DrapeSummary, CommandError> {
-    drape_file_observed(spec_path, body, cfg, flip_seams, out_dir, &|| {})
+    drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|| {})
 }
 
 /// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it).
@@ -56,19 +61,23 @@ pub fn drape_file_observed(
     body: &Body,
     cfg: &SimConfig,
     flip_seams: &[usize],
+    seed: Option<u64>,
     out_dir: &Path,
     progress: &dyn Fn(),
 ) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
     output_dir(out_dir)?;
+    let (cfg, fabric) = cfg.for_garment(seed.unwrap_or_else(|| super::scan::seed_from_name(&name)));
+    let cfg = &cfg;
     let out = |suffix: &str| out_dir.join(format!("{name}_{suffix}"));
     let start = std::time::Instant::now();
     let finish = |failures: Vec<Failure>,
-                  stats: serde_json::Value,
+                  mut stats: serde_json::Value,
                   nodes,
                   steps,
                   sewing_steps|
      -> Result<DrapeSummary, CommandError> {
+        stats["fabric"] = json!(fabric);
         let text = crate::dataset::properties::to_text(&stats);
         write_atomic(&out("sim_stats.json"), text.as_bytes(), false)?;
         Ok(DrapeSummary {
@@ -78,6 +87,7 @@ pub fn drape_file_observed(
             steps,
             sewing_steps,
             wall_seconds: start.elapsed().as_secs_f64(),
+            fabric: fabric.clone(),
             stats,
         })
     };
@@ -97,6 +107,7 @@ pub fn drape_file_observed(
     let g = assemble_spec(spec_path, &spec, &opts)?;
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
+    let collider = if cfg.floor { collider.with_floor() } else { collider };
     let mut observe = |p: &gf_sim::drape::Progress| {
         progress();
         tracing::debug!(
@@ -145,7 +156,7 @@ pub fn drape_file_observed(
 pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {
     let cfg = load_config(args.sim.as_deref())?;
     let body = body::load(args.body.as_deref())?;
-    let s = drape_file(&args.spec, &body, &cfg, &args.flip_seams, &args.output)?;
+    let s = drape_file(&args.spec, &body, &cfg, &args.flip_seams, None, &args.output)?;
     let verdict = if s.failures.is_empty() {
         "ok".to_owned()
     } else {

@@ -43,15 +43,32 @@ impl StageExecutor for DrapeExecutor {
                 .map_err(|e| StageFailure::permanent(format!("sim settings: {e}")))?
         };
         let body = task_body(task)?;
-        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], scratch, progress).map_err(failure)?;
+        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], Some(task.seed), scratch, progress)
+            .map_err(failure)?;
         let _ = std::fs::remove_file(&spec);
+        // The stats file without its wall-clock time (that is `sim_time` in the properties): a dataset is the
+        // same bytes however often it was run.
+        let mut file_stats = s.stats.clone();
+        if let Some(o) = file_stats.as_object_mut() {
+            o.remove("wall_time_s");
+        }
+        let stats_file = scratch.join(format!("{}_sim_stats.json", task.garment));
+        crate::dataset::atomic::write_atomic(
+            &stats_file,
+            crate::dataset::properties::to_text(&file_stats).as_bytes(),
+            false,
+        )
+        .map_err(failure)?;
         let mut stats =
             StageStats { fails: s.failures.iter().map(|f| f.reason.to_owned()).collect(), ..Default::default() };
         stats.fails.dedup();
         stats.values.insert("fin_frame".into(), (s.steps as u64).into());
         stats.values.insert("vertices".into(), (s.nodes as u64).into());
         stats.timings.insert("sim_time".into(), s.wall_seconds);
-        let files = if s.nodes > 0 { Stage::Drape.artifact_names(&task.garment)[..2].to_vec() } else { Vec::new() };
+        stats.records.insert("fabric".into(), serde_json::json!(s.fabric));
+        let names = Stage::Drape.artifact_names(&task.garment);
+        // A pattern that could not be meshed has no mesh, only its stats.
+        let files = if s.nodes > 0 { names } else { names[2..].to_vec() };
         Ok(StageOutput { files, stats })
     }
 }

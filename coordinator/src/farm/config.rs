@@ -120,18 +120,23 @@ impl RunConfig {
     /// The default (demo) dataset: every built-in template, `DEFAULT_COUNT` designs each, our default
     /// body, and the stages this build can run (`leased` = stages with an executor here).
     pub fn demo(leased: &[Stage]) -> Result<Self, CommandError> {
+        Self::from_value(&Self::demo_json(leased), "default config", Path::new("."))
+    }
+
+    /// The default (demo) dataset's config as JSON (the tests run it at other settings).
+    pub fn demo_json(leased: &[Stage]) -> Value {
         let stages: Vec<&str> =
             std::iter::once("sample").chain(valid_chain(leased).iter().map(|s| s.as_str())).collect();
-        let v = json!({
+        json!({
             "seed": 1,
             "templates": templates::BUILTIN_TEMPLATES.iter()
                 .map(|(f, _)| json!({"builtin": f.trim_end_matches(".json"), "count": DEFAULT_COUNT}))
                 .collect::<Vec<_>>(),
             "stages": stages,
-            // A coarser cloth mesh keeps the demo to a few minutes on a laptop.
-            "sim": {"resolution_cm": 2.0},
-        });
-        Self::from_value(&v, "default config", Path::new("."))
+            // A coarser cloth mesh keeps the demo to a few minutes on a laptop; a knit, the fabric of most
+            // of the built-in garments.
+            "sim": {"resolution_cm": 2.0, "fabric": "cotton_jersey"},
+        })
     }
 
     /// Read and resolve a config file.
@@ -210,6 +215,12 @@ impl RunConfig {
             }
             Some(_) => return Err(bad(file, "$.backoff_seconds", "expected {\"base\": s, \"max\": s}")),
         }
+        let sim = section("sim")?;
+        // The stage settings are checked now, not as a dead letter per garment later.
+        gf_sim::config::SimConfig::from_json(sim.clone()).map_err(|e| match e {
+            gf_sim::config::ConfigError::Invalid { field, message } => bad(file, &format!("$.sim.{field}"), message),
+            gf_sim::config::ConfigError::Json(m) => bad(file, "$.sim", m),
+        })?;
         Ok(Self {
             name,
             seed,
@@ -218,7 +229,7 @@ impl RunConfig {
             stages,
             intersection_test,
             sample_max_attempts,
-            sim: section("sim")?,
+            sim,
             scan: section("scan")?,
             render: section("render")?,
             max_attempts: max_attempts as u32,

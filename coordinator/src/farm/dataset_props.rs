@@ -35,6 +35,7 @@ pub fn timedelta_text(secs: f64) -> String {
 struct Section {
     fails: BTreeMap<String, BTreeSet<String>>,
     values: BTreeMap<String, Map<String, Value>>,
+    records: BTreeMap<String, Map<String, Value>>,
     timings: BTreeMap<String, BTreeMap<String, f64>>,
     dead: BTreeSet<String>,
 }
@@ -53,6 +54,9 @@ pub fn build(plan: &Plan, st: &State) -> Value {
                 }
                 for (k, v) in &stats.values {
                     sec.values.entry(k.clone()).or_default().insert(name.clone(), Value::Number(v.clone()));
+                }
+                for (k, v) in &stats.records {
+                    sec.records.entry(k.clone()).or_default().insert(name.clone(), v.clone());
                 }
                 for (k, v) in &stats.timings {
                     sec.timings.entry(k.clone()).or_default().insert(name.clone(), *v);
@@ -92,6 +96,9 @@ pub fn build(plan: &Plan, st: &State) -> Value {
             if !nums.is_empty() {
                 stats.insert(format!("{k}_avg"), json!(nums.iter().sum::<f64>() / nums.len() as f64));
             }
+        }
+        for (k, m) in &sec.records {
+            stats.insert(k.clone(), Value::Object(m.clone()));
         }
         if *stage != Stage::Sample {
             for (k, m) in &sec.timings {

@@ -14,10 +14,10 @@ use gf_proto::auth::TokenSet;
 use gf_task::Stage;
 use gf_worker::{ClientOptions, Registry, Shutdown, WorkerOptions};
 use rand::Rng;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tracing::info;
 
 /// Open (or create) the sled store of a run. A run whose coordinator is alive is refused (sled's lock).
 pub fn open_store(paths: &FarmPaths) -> Result<SharedStore, CommandError> {
@@ -85,6 +85,63 @@ pub struct RunReport {
     pub dead: u64,
     pub skipped: u64,
     pub seconds: f64,
+    /// Garments with a datapoint folder and no failure flag in any stage.
+    pub clean: u64,
+    /// Garments per failure flag (`sim.slid_off`, `generator.sampling`, `farm.dead_letters.drape`, ...).
+    pub fails: BTreeMap<String, u64>,
+}
+
+impl RunReport {
+    /// The closing summary of `garmentfarm run`.
+    pub fn text(&self, dataset: &Path) -> String {
+        let mut s = format!(
+            "dataset {} complete in {:.1} s: {} garments, {} clean ({:.0} %)",
+            dataset.display(),
+            self.seconds,
+            self.garments,
+            self.clean,
+            100.0 * self.clean as f64 / self.garments.max(1) as f64
+        );
+        if !self.fails.is_empty() {
+            let by_flag: Vec<String> = self.fails.iter().map(|(f, n)| format!("{f} {n}")).collect();
+            s.push_str(&format!("; failed by flag: {}", by_flag.join(", ")));
+        }
+        s.push_str(&format!("; {} tasks done, {} dead letters, {} skipped", self.tasks_done, self.dead, self.skipped));
+        s
+    }
+}
+
+/// Clean garments and garments per failure flag, from the run's `dataset_properties.json`: every list
+/// under `<section>.stats.fails` and `farm.dead_letters`.
+fn failure_summary(props: &serde_json::Value) -> (u64, BTreeMap<String, u64>) {
+    let mut flagged: BTreeSet<String> = BTreeSet::new();
+    let mut fails = BTreeMap::new();
+    let mut add = |key: String, names: &serde_json::Value| {
+        let names: Vec<String> = names
+            .as_array()
+            .map(|a| a.iter().filter_map(|n| n.as_str().map(str::to_owned)).collect())
+            .unwrap_or_default();
+        if !names.is_empty() {
+            fails.insert(key, names.len() as u64);
+            flagged.extend(names);
+        }
+    };
+    if let Some(o) = props.as_object() {
+        for (section, v) in o {
+            if let Some(lists) = v.pointer("/stats/fails").and_then(|f| f.as_object()) {
+                for (flag, names) in lists {
+                    add(format!("{section}.{flag}"), names);
+                }
+            }
+        }
+    }
+    if let Some(dead) = props.pointer("/farm/dead_letters").and_then(|d| d.as_object()) {
+        for (stage, names) in dead {
+            add(format!("dead.{stage}"), names);
+        }
+    }
+    let size = props.get("size").and_then(|s| s.as_u64()).unwrap_or(0);
+    (size.saturating_sub(flagged.len() as u64), fails)
 }
 
 /// Run (or resume) a dataset on this machine until it is complete.
@@ -112,12 +169,19 @@ pub fn run_local(
     rt.shutdown_timeout(Duration::from_secs(5));
     r?;
     let s = snapshot(&farm, TaskList::None);
+    let props_file = farm.paths.dataset.join(crate::dataset::layout::PROPERTIES_FILE);
+    let props = std::fs::read_to_string(&props_file).map_err(|e| CommandError::io(&props_file, e))?;
+    let props: serde_json::Value = serde_json::from_str(&props)
+        .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", props_file.display())))?;
+    let (clean, fails) = failure_summary(&props);
     Ok(RunReport {
         garments: s.garments,
         tasks_done: s.stages.iter().map(|c| c.done).sum(),
         dead: s.stages.iter().map(|c| c.dead).sum(),
         skipped: s.stages.iter().map(|c| c.skipped).sum(),
         seconds: start.elapsed().as_secs_f64(),
+        clean,
+        fails,
     })
 }
 
@@ -158,6 +222,7 @@ async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry)
         Some(tokio::spawn(gf_worker::run_worker(w, registry, shutdown.clone())))
     };
     let bar = progress_bar(progress);
+    crate::terminal::show(&bar);
     let mut interrupted = false;
     let ctrl_c = tokio::signal::ctrl_c();
     tokio::pin!(ctrl_c);
@@ -166,6 +231,7 @@ async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry)
         let (done, total) = s.progress();
         bar.set_length(total);
         bar.set_position(done);
+        bar.set_message(stage_text(&s));
         if let Some(w) = &worker {
             if w.is_finished() && !farm.is_complete() {
                 break;
@@ -180,6 +246,7 @@ async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry)
         }
     }
     bar.finish_and_clear();
+    crate::terminal::release();
     shutdown.stop();
     let worker_result = match worker {
         Some(w) => Some(w.await),
@@ -196,10 +263,17 @@ async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry)
         Some(Err(e)) if !farm.is_complete() => Err(CommandError::Other(anyhow::anyhow!("local worker: {e}"))),
         _ if !farm.is_finished() => Err(CommandError::Other(anyhow::anyhow!("the run stopped before it was complete"))),
         _ => {
-            info!(dataset = %farm.paths.dataset.display(), "dataset complete");
+            tracing::debug!(dataset = %farm.paths.dataset.display(), "dataset complete");
             Ok(())
         }
     }
+}
+
+/// Garments finished per stage: `sample 24/24 · drape 10/24 · scan 8/24 · render 8/24`.
+fn stage_text(s: &super::status::Snapshot) -> String {
+    let parts: Vec<String> =
+        s.stages.iter().map(|c| format!("{} {}/{}", c.stage, c.done + c.dead + c.skipped, c.total())).collect();
+    parts.join(" · ")
 }
 
 fn progress_bar(show: bool) -> indicatif::ProgressBar {
@@ -209,11 +283,9 @@ fn progress_bar(show: bool) -> indicatif::ProgressBar {
         indicatif::ProgressBar::hidden()
     };
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} tasks ({per_sec}, eta {eta})",
-        )
-        .expect("static template")
-        .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} tasks, eta {eta} | {msg}")
+            .expect("static template")
+            .progress_chars("=> "),
     );
     bar
 }

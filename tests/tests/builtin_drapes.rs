@@ -1,0 +1,148 @@
+//! The built-in templates on the default body: README's main job (at a coarse mesh) keeps every garment on
+//! the body, every template drapes clean at its defaults and at corners of its parameter box, long trousers
+//! rest on the floor, and a bad fabric in a run config is refused before anything runs.
+
+use gf_tests::{garmentfarm, own_templates, read_json};
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// The coarse mesh of these tests (cm).
+const RESOLUTION: f64 = 3.0;
+
+fn sim_file(dir: &Path) -> std::path::PathBuf {
+    let sim = dir.join("sim.json");
+    std::fs::write(&sim, json!({"resolution_cm": RESOLUTION, "fabric": "cotton_jersey"}).to_string()).unwrap();
+    sim
+}
+
+/// Apply `values` to `template` and drape the design on the default body; returns its stats.
+fn drape_design(template: &Path, values: &Value, name: &str, dir: &Path) -> Value {
+    let (vals, spec, out) = (dir.join(format!("{name}_values.json")), dir.join(format!("{name}.json")), dir.join(name));
+    std::fs::write(&vals, values.to_string()).unwrap();
+    let t = template.to_str().unwrap();
+    let code = garmentfarm(&["apply", t, "--values", vals.to_str().unwrap(), "-o", spec.to_str().unwrap()]);
+    assert_eq!(code, 0, "apply {name} {values}");
+    let sim = sim_file(dir);
+    assert_eq!(
+        garmentfarm(&["drape", spec.to_str().unwrap(), "--sim", sim.to_str().unwrap(), "-o", out.to_str().unwrap()]),
+        0
+    );
+    read_json(&out.join(format!("{name}_sim_stats.json")))
+}
+
+/// Every parameter of `template` at the low (`at = 0`) or high (`at = 1`) end of its range.
+fn corner(template: &Path, at: usize) -> Value {
+    let t = read_json(template);
+    let values: serde_json::Map<String, Value> = t["parameters"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(k, p)| {
+            // As the sampler does: a value within 0.01 of zero becomes +-0.01 (a zero factor is invalid).
+            let x = p["range"][at].as_f64().unwrap();
+            let x = if x.abs() < 0.01 { 0.01f64.copysign(x) } else { x };
+            let v = if p["value"].is_array() { json!([x, x]) } else { json!(x) };
+            (k.clone(), v)
+        })
+        .collect();
+    Value::Object(values)
+}
+
+#[test]
+fn readme_main_job_at_a_coarse_mesh_keeps_every_garment_on_the_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = garmentfarm::farm::config::RunConfig::demo_json(&[
+        gf_task::Stage::Drape,
+        gf_task::Stage::Scan,
+        gf_task::Stage::Render,
+    ]);
+    cfg["sim"]["resolution_cm"] = json!(RESOLUTION);
+    let cfg_file = dir.path().join("demo.json");
+    std::fs::write(&cfg_file, cfg.to_string()).unwrap();
+    let out = dir.path().join("demo");
+    assert_eq!(garmentfarm(&["run", cfg_file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 0);
+    let props = read_json(&out.join("dataset_properties.json"));
+    let fails = &props["sim"]["stats"]["fails"];
+    assert!(fails.get("slid_off").is_none_or(|l| l == &json!([])), "{fails}");
+    let flagged: std::collections::BTreeSet<&str> =
+        fails.as_object().unwrap().values().flat_map(|l| l.as_array().unwrap()).filter_map(|n| n.as_str()).collect();
+    let size = props["size"].as_u64().unwrap() as usize;
+    eprintln!("demo at {RESOLUTION} cm: {} of {size} clean; flagged {flagged:?}", size - flagged.len());
+    // Every datapoint records its fabric, in its stats file and in the properties.
+    let fabrics = props["sim"]["stats"]["fabric"].as_object().unwrap();
+    assert_eq!(fabrics.len(), size);
+    for (name, f) in fabrics {
+        assert_eq!(f["preset"], "cotton_jersey");
+        let stats = read_json(&out.join(name).join(format!("{name}_sim_stats.json")));
+        assert_eq!(&stats["fabric"], f, "{name}");
+        assert!(stats.get("wall_time_s").is_none(), "{name}: the dataset's stats file carries no wall time");
+    }
+}
+
+#[test]
+fn every_builtin_template_drapes_clean_at_its_defaults_and_corners() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bad = Vec::new();
+    for t in own_templates() {
+        let stem = t.file_stem().unwrap().to_string_lossy().into_owned();
+        for (label, values) in [("defaults", json!({})), ("low", corner(&t, 0)), ("high", corner(&t, 1))] {
+            let stats = drape_design(&t, &values, &format!("{stem}_{label}"), dir.path());
+            if stats["outcome"] != "ok" {
+                bad.push(format!("{stem} at {label}: {}", stats["failures"]));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn long_trousers_rest_on_the_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    // The wide-leg pants with their hems 12 cm lower: below the feet (the default body's lowest point is at
+    // y = -112.1; the hems are placed at -114).
+    let mut t = read_json(&own_templates().into_iter().find(|p| p.ends_with("pants_wide.json")).unwrap());
+    for p in t["pattern"]["panels"].as_object_mut().unwrap().values_mut() {
+        for v in p["vertices"].as_array_mut().unwrap() {
+            if v[1].as_f64().unwrap() <= -101.9 {
+                v[1] = json!(-114.0);
+            }
+        }
+    }
+    let long = dir.path().join("pants_long.json");
+    std::fs::write(&long, t.to_string()).unwrap();
+    let stats = drape_design(&long, &json!({}), "pants_long", dir.path());
+    assert_eq!(stats["outcome"], "ok", "{stats}");
+    let obj = std::fs::read_to_string(dir.path().join("pants_long/pants_long_sim.obj")).unwrap();
+    let low = obj
+        .lines()
+        .filter(|l| l.starts_with("v "))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(low >= -112.1, "a vertex at y = {low:.2}, below the floor");
+    assert!(low < -109.0, "the hems reach the floor (lowest vertex at y = {low:.2})");
+}
+
+#[test]
+fn a_bad_fabric_in_a_run_config_is_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (json!("tweed"), "$.sim.fabric: unknown fabric `tweed`"),
+        (json!({"choose": ["denim", "felt"]}), "$.sim.fabric.choose[1]: unknown fabric `felt`"),
+        (json!({"stretch": [500, 100]}), "$.sim.fabric.stretch: min 500 is above max 100"),
+        (json!({"density": [-1e-5, 1e-5]}), "$.sim.fabric.density[0]: must be a positive number"),
+        (json!({"weave": [1, 2]}), "$.sim.fabric.weave: unknown fabric property"),
+    ];
+    for (i, (fabric, want)) in cases.into_iter().enumerate() {
+        let cfg = dir.path().join(format!("bad{i}.json"));
+        std::fs::write(
+            &cfg,
+            json!({"templates": [{"builtin": "tee_basic", "count": 1}], "sim": {"fabric": fabric}}).to_string(),
+        )
+        .unwrap();
+        let err = garmentfarm::farm::config::RunConfig::from_file(&cfg).unwrap_err().to_string();
+        assert!(err.contains(&format!("{}: {want}", cfg.display())), "{err}");
+        let out = dir.path().join(format!("out{i}"));
+        assert_eq!(garmentfarm(&["run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 2);
+        assert!(!out.exists(), "nothing is written for a refused config");
+    }
+}
