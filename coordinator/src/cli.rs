@@ -56,13 +56,19 @@ pub struct BodyArgs {
     /// Output OBJ file.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Rebuild the body a datapoint was draped on from its `<name>_body.json` (bit-identical).
+    #[arg(long, conflicts_with_all = ["sex", "height", "bust", "waist", "hips", "shoulder_width", "arm_length", "inseam"])]
+    pub from: Option<PathBuf>,
     #[command(flatten)]
     pub measurements: BodyMeasurementArgs,
 }
 
-/// Body measurements in cm; any not given keep the default body's value.
+/// Body measurements in cm; any not given keep the default value for the sex.
 #[derive(Debug, Args, Clone, Default)]
 pub struct BodyMeasurementArgs {
+    /// `female` (default: the SMPL average woman) or `male` (GarmentCode's mean man).
+    #[arg(long, value_parser = ["female", "male"])]
+    pub sex: Option<String>,
     #[arg(long)]
     pub height: Option<f64>,
     #[arg(long)]

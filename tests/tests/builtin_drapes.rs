@@ -146,3 +146,73 @@ fn a_bad_fabric_in_a_run_config_is_refused_before_anything_runs() {
         assert!(!out.exists(), "nothing is written for a refused config");
     }
 }
+
+#[test]
+fn a_run_samples_a_body_per_garment_that_body_from_rebuilds_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bodies.json");
+    let body =
+        json!({"sample": {"sex": ["female", "male"], "height": [155, 190], "hips": [92, 110]}, "write_mesh": true});
+    std::fs::write(
+        &cfg,
+        json!({"seed": 5, "templates": [{"builtin": "tee_basic", "count": 4}], "body": body}).to_string(),
+    )
+    .unwrap();
+    let run = |out: &Path, threads: &str| {
+        let args = ["--threads", threads, "run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+        assert_eq!(garmentfarm(&args), 0);
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run(&a, "1");
+    run(&b, "2");
+    let (ta, tb) = (gf_tests::tree(&a), gf_tests::tree(&b));
+    let bodies: Vec<&(String, Vec<u8>)> = ta.iter().filter(|(p, _)| p.ends_with("_body.json")).collect();
+    assert_eq!(bodies.len(), 4);
+    for ((pa, ba), (pb, bb)) in ta.iter().zip(&tb) {
+        assert_eq!(pa, pb);
+        if pa.contains("_body.") {
+            assert!(ba == bb, "{pa} differs between 1 and 2 threads");
+        }
+    }
+    let mut sexes = std::collections::BTreeSet::new();
+    for (path, bytes) in bodies {
+        let r: Value = serde_json::from_slice(bytes).unwrap();
+        sexes.insert(r["sex"].as_str().unwrap().to_owned());
+        let h = r["measurements"]["height"].as_f64().unwrap();
+        assert!((155.0..=190.0).contains(&h), "{path}: height {h}");
+        assert_eq!(r["model"], gf_body::BODY_MODEL);
+        let rebuilt = dir.path().join("rebuilt.obj");
+        let record = a.join(path);
+        assert_eq!(garmentfarm(&["body", "--from", record.to_str().unwrap(), "-o", rebuilt.to_str().unwrap()]), 0);
+        let mesh = a.join(path.replace("_body.json", "_body.obj"));
+        assert!(
+            std::fs::read(&rebuilt).unwrap() == std::fs::read(&mesh).unwrap(),
+            "{path}: --from rebuilds another body"
+        );
+    }
+    assert_eq!(sexes.len(), 2, "both sexes drawn: {sexes:?}");
+}
+
+#[test]
+fn bad_body_samplers_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (json!({"sample": {"height": [190, 150]}}), "$.body.sample.height: min 190 is above max 150"),
+        (json!({"sample": {"bust": [-5, 100]}}), "$.body.sample.bust[0]: must be a positive number"),
+        (json!({"sample": {"neck": [30, 40]}}), "$.body.sample.neck: unknown measurement"),
+        (json!({"sample": {"sex": ["female", "other"]}}), "$.body.sample.sex[1]:"),
+        (json!({"sample": {"height": [100, 150]}}), "$.body.sample: the ranges allow an implausible body"),
+        (json!({"sample": "everyone"}), "$.body.sample: expected \"population\""),
+        (json!({"sample": "population", "write_mesh": 1}), "$.body.write_mesh: expected true or false"),
+    ];
+    for (i, (body, want)) in cases.into_iter().enumerate() {
+        let cfg = dir.path().join(format!("bad{i}.json"));
+        std::fs::write(&cfg, json!({"templates": [{"builtin": "tee_basic", "count": 1}], "body": body}).to_string())
+            .unwrap();
+        let err = garmentfarm::farm::config::RunConfig::from_file(&cfg).unwrap_err().to_string();
+        assert!(err.contains(&format!("{}: {want}", cfg.display())), "{err}");
+        let out = dir.path().join(format!("out{i}"));
+        assert_eq!(garmentfarm(&["run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 2);
+        assert!(!out.exists());
+    }
+}

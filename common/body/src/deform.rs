@@ -141,6 +141,37 @@ impl Deform {
         }
     }
 
+    /// Where a point near the default body goes on this one (the frame garments are placed in): heights as
+    /// the body's, and outward as its parts widen: the torso by its ring factors about the body's axis
+    /// (z = 2.5 cm), the legs from their inner edge, the arms along their length beyond the armpits.
+    pub(crate) fn place(&self, p: [f64; 3]) -> [f64; 3] {
+        const AXIS_Z: f64 = 2.5;
+        let [x, y, z] = p;
+        let (sx, ax) = (x.signum(), x.abs());
+        if ax > self.half_shoulder && y > BUST_Y {
+            return [sx * self.arm_t(ax), self.y(y), z];
+        }
+        if y < self.crotch_y {
+            let f = self.leg(y);
+            return [sx * self.leg_x(ax, y), self.y(y), AXIS_Z + (z - AXIS_Z) * f];
+        }
+        // Torso factors between the landmark stations by height (the ring tables interpolate by girth; by
+        // height is close enough for a panel placed a few centimetres off the body).
+        let lerp = |a: f64, b: f64, u: f64| a + (b - a) * u.clamp(0.0, 1.0);
+        let (fx, fz) = if y <= HIP_Y {
+            (self.hips, self.hips)
+        } else if y <= WAIST_Y {
+            let f = lerp(self.hips, self.waist, (y - HIP_Y) / (WAIST_Y - HIP_Y));
+            (f, f)
+        } else if y <= BUST_Y {
+            let f = lerp(self.waist, self.bust, (y - WAIST_Y) / (BUST_Y - WAIST_Y));
+            (f, f)
+        } else {
+            (self.chest_x.eval(y.min(CHEST_TOP_Y)), self.bust)
+        };
+        [x * fx, self.y(y), AXIS_Z + (z - AXIS_Z) * fz]
+    }
+
     /// A head point: scaled about the top of the head, which goes where the height puts it.
     pub(crate) fn head_point(&self, p: [f64; 3], z_axis: f64) -> [f64; 3] {
         [p[0] * self.head, self.y(HEAD_TOP_Y) + (p[1] - HEAD_TOP_Y) * self.head, z_axis + (p[2] - z_axis) * self.head]

@@ -36,7 +36,7 @@ pub fn generate(m: &BodyMeasurements) -> Result<BodyMesh, BodyError> {
     let Ok(tape) = measure(&first) else {
         return Ok(first);
     };
-    let got = tape.body_measurements();
+    let got = tape.body_measurements(m.sex);
     if m.max_difference(&got) <= CORRECTION_THRESHOLD_CM {
         return Ok(first);
     }
@@ -69,6 +69,12 @@ fn in_first_use_order(positions: &[[f64; 3]], mut triangles: Vec<[u32; 3]>) -> B
         }
     }
     BodyMesh { positions: out, triangles }
+}
+
+/// Where a point placed around the default body goes around the body of `m` (see `Deform::place`): garments
+/// made for the default body are moved by it onto another one, each panel as a whole.
+pub fn place_for(m: &BodyMeasurements, p: [f64; 3]) -> [f64; 3] {
+    crate::deform::Deform::new(m).place(p)
 }
 
 /// Our default body: [`generate`] with [`BodyMeasurements::default`], the reference body's measurements.

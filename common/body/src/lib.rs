@@ -39,6 +39,7 @@ mod measurements;
 mod mesh;
 mod mesh_validation;
 mod pchip;
+pub mod population;
 #[cfg(test)]
 mod reference_tests;
 mod relax;
@@ -47,10 +48,11 @@ mod self_intersection;
 mod shape;
 
 pub use error::{BodyError, BodyWarning, MeshDefect};
-pub use generate::{default_body, generate, GRID_STEP_CM};
+pub use generate::{default_body, generate, place_for, GRID_STEP_CM};
 pub use load::{load_obj, unit_scale, LoadedBody};
 pub use measure::{measure, TapeMeasurements};
-pub use measurements::BodyMeasurements;
+pub use measurements::{BodyMeasurements, Sex};
 pub use mesh::BodyMesh;
 pub use mesh_validation::TopologyReport;
+pub use population::{BodyRecord, BodySampler, BODY_MODEL};
 pub use self_intersection::intersecting_pairs;

@@ -59,9 +59,10 @@ pub struct TapeMeasurements {
 }
 
 impl TapeMeasurements {
-    /// The generator's inputs that would ask for a body measuring like this one.
-    pub fn body_measurements(&self) -> BodyMeasurements {
+    /// The generator's inputs that would ask for a body of `sex` measuring like this one.
+    pub fn body_measurements(&self, sex: crate::Sex) -> BodyMeasurements {
         BodyMeasurements {
+            sex,
             height_cm: self.height_cm,
             bust_cm: self.bust_cm,
             waist_cm: self.waist_cm,

@@ -6,10 +6,39 @@
 
 use crate::error::BodyError;
 
-/// Tape measurements of a T-pose body, in centimetres. See [`crate::measure::TapeMeasurements`] for how each is
-/// taken on a mesh.
+/// The body's sex: the shape its proportions are built on. A male body has no bust shaping (the chest is one
+/// torso ring), and his default measurements (broader shoulders and chest, narrower hips) are those of
+/// GarmentCode's `mean_male` body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Sex {
+    #[default]
+    Female,
+    Male,
+}
+
+impl Sex {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Sex::Female => "female",
+            Sex::Male => "male",
+        }
+    }
+
+    /// `female` or `male`.
+    pub fn parse(s: &str) -> Option<Sex> {
+        match s {
+            "female" => Some(Sex::Female),
+            "male" => Some(Sex::Male),
+            _ => None,
+        }
+    }
+}
+
+/// Tape measurements of a T-pose body, in centimetres, and the sex whose shape they are built on. See
+/// [`crate::measure::TapeMeasurements`] for how each is taken on a mesh.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyMeasurements {
+    pub sex: Sex,
     /// Floor to top of the head.
     pub height_cm: f64,
     /// Girth of the torso at the height of the most forward point of the chest (convex hull, i.e. a tape).
@@ -31,6 +60,7 @@ impl Default for BodyMeasurements {
     /// The reference body as measured by [`crate::measure::measure`] (rounded to 0.1 cm).
     fn default() -> Self {
         BodyMeasurements {
+            sex: Sex::Female,
             height_cm: 165.8,
             bust_cm: 96.9,
             waist_cm: 81.2,
@@ -76,12 +106,33 @@ const RATIOS: &[(usize, usize, f64, f64)] = &[
 ];
 
 impl BodyMeasurements {
+    /// The default measurements of a body of `sex`: the reference body's for a woman; for a man those of
+    /// GarmentCode's `mean_male` (height 178.9, chest 102.8, waist 89.0, hips 102.9 cm, crotch at 80.2 cm),
+    /// with shoulder breadth and arm length scaled from ours by its ratios to `mean_female` (our armpit
+    /// breadth and armpit-to-fingertip length are not GarmentCode's measures).
+    pub fn defaults(sex: Sex) -> BodyMeasurements {
+        match sex {
+            Sex::Female => BodyMeasurements::default(),
+            Sex::Male => BodyMeasurements {
+                sex: Sex::Male,
+                height_cm: 178.9,
+                bust_cm: 102.8,
+                waist_cm: 89.0,
+                hips_cm: 102.9,
+                shoulder_width_cm: 44.4,
+                arm_length_cm: 69.9,
+                inseam_cm: 80.2,
+            },
+        }
+    }
+
     /// The measurements to ask the shape for so that the body measures `self`, given that asking for `self`
     /// gave a body measuring `got`: each one scaled by how far it fell short (one fixed-point step).
     pub(crate) fn corrected(&self, got: &BodyMeasurements) -> BodyMeasurements {
         let (want, have) = (self.fields(), got.fields());
         let v: [f64; 7] = std::array::from_fn(|i| want[i] * want[i] / have[i]);
         BodyMeasurements {
+            sex: self.sex,
             height_cm: v[HEIGHT],
             bust_cm: v[BUST],
             waist_cm: v[WAIST],
@@ -93,7 +144,7 @@ impl BodyMeasurements {
     }
 
     /// Largest difference between two sets of measurements (cm).
-    pub(crate) fn max_difference(&self, other: &BodyMeasurements) -> f64 {
+    pub fn max_difference(&self, other: &BodyMeasurements) -> f64 {
         self.fields().iter().zip(other.fields()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
     }
 

@@ -78,7 +78,7 @@ fn default_body_measures_like_the_reference() {
 
 #[test]
 fn default_measurements_are_the_reference_as_measured() {
-    let r = tape(&reference().mesh).body_measurements();
+    let r = tape(&reference().mesh).body_measurements(crate::Sex::Female);
     let d = BodyMeasurements::default();
     let pairs = [
         (d.height_cm, r.height_cm),

@@ -9,7 +9,7 @@
 
 use crate::deform::{Deform, BUST_Y, FLOOR_Y, HEAD_TOP_Y, MIN_HAND_HALF_CM};
 use crate::implicit::{Ellipsoid, Frame, Loft, Node, Primitive, Ring};
-use crate::measurements::BodyMeasurements;
+use crate::measurements::{BodyMeasurements, Sex};
 
 /// How a torso ring's roundness is given: by its girth (cm; the exponent is solved for) or directly.
 #[derive(Debug, Clone, Copy)]
@@ -190,7 +190,12 @@ pub(crate) fn body_field(m: &BodyMeasurements) -> Node {
         let radii = [5.5 * d.bust, 4.3 * d.bust, 4.25 * d.bust];
         Node::leaf(Primitive::Ellipsoid(Ellipsoid::new(centre, radii)))
     };
-    let torso = Node::blend(vec![(torso, 0.0), (breast(-1.0), K_BREAST), (breast(1.0), K_BREAST)]);
+    // A man's chest is the torso ring alone (the fixed-point correction of `generate` widens it to the chest
+    // girth asked for).
+    let torso = match m.sex {
+        Sex::Female => Node::blend(vec![(torso, 0.0), (breast(-1.0), K_BREAST), (breast(1.0), K_BREAST)]),
+        Sex::Male => torso,
+    };
 
     let leg = |s: f64| {
         let rings: Vec<Ring> = LEG

@@ -1,7 +1,7 @@
 //! Bodies generated from measurements: closed, oriented, free of self-intersections, deterministic, and they
 //! measure as asked.
 
-use gf_body::{default_body, generate, load_obj, measure, BodyError, BodyMeasurements};
+use gf_body::{default_body, generate, load_obj, measure, BodyError, BodyMeasurements, BodySampler, Sex};
 use proptest::prelude::*;
 
 /// How close a generated body must measure to what was asked (cm), as for the default body vs the reference.
@@ -10,7 +10,7 @@ const TOLERANCE_CM: f64 = 2.0;
 fn check_measures_as_asked(name: &str, m: &BodyMeasurements) {
     let body = generate(m).unwrap_or_else(|e| panic!("{name}: {e}"));
     body.assert_well_formed();
-    let got = measure(&body).unwrap_or_else(|e| panic!("{name}: {e}")).body_measurements();
+    let got = measure(&body).unwrap_or_else(|e| panic!("{name}: {e}")).body_measurements(m.sex);
     let rows = [
         ("height", m.height_cm, got.height_cm),
         ("bust", m.bust_cm, got.bust_cm),
@@ -86,8 +86,12 @@ fn implausible_measurements_are_refused_by_name() {
 
 /// Measurements anywhere in the accepted ranges: a body comes out, closed and measuring as asked.
 fn plausible() -> impl Strategy<Value = BodyMeasurements> {
-    (150.0..195.0f64, 0.44..0.5f64, 80.0..125.0f64, 0.62..0.92f64, 0.9..1.25f64, 34.0..46.0f64, 0.36..0.41f64).prop_map(
-        |(height, leg, bust, waist, hips, shoulder, arm)| BodyMeasurements {
+    (
+        (150.0..195.0f64, 0.44..0.5f64, 80.0..125.0f64, 0.62..0.92f64, 0.9..1.25f64, 34.0..46.0f64, 0.36..0.41f64),
+        prop_oneof![Just(Sex::Female), Just(Sex::Male)],
+    )
+        .prop_map(|((height, leg, bust, waist, hips, shoulder, arm), sex)| BodyMeasurements {
+            sex,
             height_cm: height,
             bust_cm: bust,
             waist_cm: waist * bust.min(bust * hips),
@@ -95,8 +99,7 @@ fn plausible() -> impl Strategy<Value = BodyMeasurements> {
             shoulder_width_cm: shoulder,
             arm_length_cm: arm * height,
             inseam_cm: leg * height,
-        },
-    )
+        })
 }
 
 proptest! {
@@ -114,11 +117,67 @@ proptest! {
         v in proptest::collection::vec(prop_oneof![Just(f64::NAN), -10.0..300.0f64], 7)
     ) {
         let m = BodyMeasurements {
+            sex: Sex::Female,
             height_cm: v[0], bust_cm: v[1], waist_cm: v[2], hips_cm: v[3],
             shoulder_width_cm: v[4], arm_length_cm: v[5], inseam_cm: v[6],
         };
         if let Ok(body) = generate(&m) {
             prop_assert!(body.topology().is_closed_oriented_manifold());
         }
+    }
+}
+
+/// GarmentCode's reference bodies (`../shared/reference/garmentcode/bodies/*.yaml`; crotch heights taped on
+/// their OBJs), rebuilt by ours from their measurements: within 2 cm on height, bust/chest, waist, hips and
+/// crotch height.
+#[test]
+fn female_and_male_reference_bodies_are_rebuilt_within_2_cm() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/garmentcode/bodies");
+    // (file, sex, crotch height measured on the OBJ)
+    for (file, sex, crotch) in [
+        ("mean_female", Sex::Female, 76.0),
+        ("mean_male", Sex::Male, 80.2),
+        ("f_smpl_average_A40", Sex::Female, 78.0),
+        ("m_smpl_average_A40", Sex::Male, 82.8),
+    ] {
+        let text = std::fs::read_to_string(dir.join(format!("{file}.yaml"))).unwrap();
+        let num = |key: &str| -> f64 {
+            let line = text.lines().find(|l| l.trim_start().starts_with(&format!("{key}:"))).unwrap();
+            line.split(':').nth(1).unwrap().split('#').next().unwrap().trim().parse().unwrap()
+        };
+        let (height, bust, waist, hips) = (num("height"), num("bust"), num("waist"), num("hips"));
+        let m = BodyMeasurements {
+            height_cm: height,
+            bust_cm: bust,
+            waist_cm: waist,
+            hips_cm: hips,
+            inseam_cm: crotch,
+            ..gf_body::population::complete(sex, height, bust, waist, hips)
+        };
+        let body = generate(&m).unwrap_or_else(|e| panic!("{file}: {e}"));
+        body.assert_well_formed();
+        let got = measure(&body).unwrap().body_measurements(sex);
+        for (what, want, have) in [
+            ("height", height, got.height_cm),
+            ("bust", bust, got.bust_cm),
+            ("waist", waist, got.waist_cm),
+            ("hips", hips, got.hips_cm),
+            ("crotch height", crotch, got.inseam_cm),
+        ] {
+            assert!((want - have).abs() <= 2.0, "{file}: {what} asked {want} cm, measures {have:.2} cm");
+        }
+    }
+}
+
+/// The corners of the population (5th and 95th percentile women and men): valid bodies that measure as asked
+/// within 1 cm.
+#[test]
+fn the_population_corners_are_valid_bodies_measuring_within_1_cm() {
+    for m in BodySampler::Population.corners() {
+        let body = generate(&m).unwrap_or_else(|e| panic!("{m:?}: {e}"));
+        body.assert_well_formed();
+        let got = measure(&body).unwrap().body_measurements(m.sex);
+        let d = m.max_difference(&got);
+        assert!(d <= 1.0, "{m:?}: off by {d:.2} cm");
     }
 }

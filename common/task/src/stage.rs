@@ -71,7 +71,7 @@ impl Stage {
     /// refuses every other name, so a worker can never write outside the garment's folder.
     pub fn artifact_names(self, garment: &str) -> Vec<String> {
         let suffixes: &[&str] = match self {
-            Stage::Sample => &["_pattern.svg", "_pattern.png"],
+            Stage::Sample => &["_pattern.svg", "_pattern.png", "_body.json", "_body.obj"],
             Stage::Drape => &["_sim.obj", "_sim_segmentation.txt", "_sim_stats.json"],
             Stage::Scan => &["_scan_imitation.obj", "_scan_imitation_segmentation.txt"],
             Stage::Render => &["_camera_front.png", "_camera_back.png", "_camera1.png"],

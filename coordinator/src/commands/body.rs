@@ -13,17 +13,46 @@ pub struct Body {
     pub name: String,
     pub positions: Vec<DVec3>,
     pub triangles: Vec<[u32; 3]>,
+    /// The measurements of a body we built (none for a body read from a file, or our default one): garments,
+    /// made around the default body, are placed by them.
+    pub measurements: Option<gf_body::BodyMeasurements>,
 }
 
 impl Body {
     fn from_mesh(name: String, m: &gf_body::BodyMesh) -> Self {
-        Self { name, positions: m.positions.iter().map(|p| p.as_dvec3()).collect(), triangles: m.triangles.clone() }
+        Self {
+            name,
+            positions: m.positions.iter().map(|p| p.as_dvec3()).collect(),
+            triangles: m.triangles.clone(),
+            measurements: None,
+        }
+    }
+
+    /// Move each panel of `g` (placed around the default body) as a whole to where its centroid goes on this
+    /// body, so it starts as clear of it as of the default one. Nothing moves on the default body or on a
+    /// body read from a file.
+    pub fn place(&self, g: &mut gf_mesh::Garment) {
+        let Some(m) = self.measurements.filter(|m| *m != gf_body::BodyMeasurements::default()) else {
+            return;
+        };
+        for k in 0..g.panels.len() {
+            let members: Vec<usize> = (0..g.positions.len()).filter(|&v| g.vertex_panel[v].0 == k).collect();
+            if members.is_empty() {
+                continue;
+            }
+            let c = members.iter().map(|&v| g.positions[v]).sum::<DVec3>() / members.len() as f64;
+            let moved = DVec3::from(gf_body::place_for(&m, c.to_array()));
+            for v in members {
+                g.positions[v] += moved - c;
+            }
+        }
     }
 }
 
 /// The measurements asked for on the command line over the default ones.
 pub fn measurements(a: &BodyMeasurementArgs) -> gf_body::BodyMeasurements {
-    let mut m = gf_body::BodyMeasurements::default();
+    let sex = a.sex.as_deref().and_then(gf_body::Sex::parse).unwrap_or_default();
+    let mut m = gf_body::BodyMeasurements::defaults(sex);
     let set = |dst: &mut f64, v: Option<f64>| {
         if let Some(v) = v {
             *dst = v;
@@ -53,8 +82,26 @@ pub fn load(path: Option<&Path>) -> Result<Body, CommandError> {
     }
 }
 
+/// The measurements of a `<name>_body.json` record.
+pub fn from_record(path: &Path) -> Result<gf_body::BodyMeasurements, CommandError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+    gf_body::BodyRecord::from_json(&text)
+        .and_then(|r| r.measurements())
+        .map_err(|e| CommandError::input(format!("{}: {e}", path.display())))
+}
+
+/// Our body built from a `<name>_body.json` record.
+pub fn load_record(path: &Path) -> Result<Body, CommandError> {
+    let m = from_record(path)?;
+    let mesh = gf_body::generate(&m).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+    Ok(Body { measurements: Some(m), ..Body::from_mesh(path.display().to_string(), &mesh) })
+}
+
 pub fn run(args: &BodyArgs) -> Result<(), CommandError> {
-    let m = measurements(&args.measurements);
+    let m = match &args.from {
+        Some(p) => from_record(p)?,
+        None => measurements(&args.measurements),
+    };
     let mesh = gf_body::generate(&m).map_err(|e| CommandError::input(format!("body measurements: {e}")))?;
     write_atomic(&args.output, mesh.to_obj_string().as_bytes(), true)?;
     println!("wrote {} ({} vertices, {} triangles)", args.output.display(), mesh.positions.len(), mesh.triangles.len());

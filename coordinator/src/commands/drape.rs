@@ -104,7 +104,8 @@ pub fn drape_file_observed(
         return finish(vec![f], stats, 0, 0, 0);
     }
     let opts = AssemblyOptions { resolution_cm: cfg.resolution_cm, head_to_head_stitches: flip_seams.to_vec() };
-    let g = assemble_spec(spec_path, &spec, &opts)?;
+    let mut g = assemble_spec(spec_path, &spec, &opts)?;
+    body.place(&mut g);
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };

@@ -23,8 +23,21 @@ fn input<'a>(task: &'a TaskInput, name: &str) -> Result<&'a Path, StageFailure> 
         .ok_or_else(|| StageFailure::permanent(format!("{}: input `{name}` missing", task.garment)))
 }
 
+/// The task's body: the garment's own (`<name>_body.json`, when the run samples bodies), the run's OBJ, or
+/// our default body.
 fn task_body(task: &TaskInput) -> Result<Body, StageFailure> {
-    body::load(task.inputs.get(crate::farm::artifacts::BODY_INPUT).map(|p| p.as_path())).map_err(failure)
+    let record = task.inputs.get(&crate::dataset::layout::body_json(&task.garment));
+    let obj = task.inputs.get(crate::farm::artifacts::BODY_INPUT);
+    let mut b = match record {
+        Some(r) => body::load_record(r),
+        None => body::load(obj.map(|p| p.as_path())),
+    }
+    .map_err(failure)?;
+    // Named by file, not by where this worker keeps it: the stats are the same bytes on any worker.
+    if let Some(name) = record.or(obj).and_then(|p| p.file_name()) {
+        b.name = name.to_string_lossy().into_owned();
+    }
+    Ok(b)
 }
 
 #[derive(Debug)]
@@ -66,6 +79,10 @@ impl StageExecutor for DrapeExecutor {
         stats.values.insert("vertices".into(), (s.nodes as u64).into());
         stats.timings.insert("sim_time".into(), s.wall_seconds);
         stats.records.insert("fabric".into(), serde_json::json!(s.fabric));
+        if let Some(record) = task.inputs.get(&crate::dataset::layout::body_json(&task.garment)) {
+            let m = body::from_record(record).map_err(failure)?;
+            stats.records.insert("body".into(), serde_json::json!(gf_body::BodyRecord::new(&m)));
+        }
         let names = Stage::Drape.artifact_names(&task.garment);
         // A pattern that could not be meshed has no mesh, only its stats.
         let files = if s.nodes > 0 { names } else { names[2..].to_vec() };

@@ -5,6 +5,15 @@ pub const PROPERTIES_FILE: &str = "dataset_properties.json";
 /// A datapoint's spec file inside its folder.
 pub const SPEC_FILE: &str = "specification.json";
 
+/// The body a garment was draped on, when the run samples bodies: its record and (optionally) its mesh.
+pub fn body_json(name: &str) -> String {
+    format!("{name}_body.json")
+}
+
+pub fn body_obj(name: &str) -> String {
+    format!("{name}_body.obj")
+}
+
 pub fn pattern_svg(name: &str) -> String {
     format!("{name}_pattern.svg")
 }

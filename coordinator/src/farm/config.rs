@@ -50,6 +50,19 @@ pub enum BodySpec {
     Default,
     /// An OBJ file, copied into the run's database and handed to the workers as the input `body.obj`.
     Obj { file_name: String, path: PathBuf, sha256: String },
+    /// Our body, one per garment drawn by the sampler (`sample`, as in the config), written by the sample
+    /// stage as `<name>_body.json` (and `<name>_body.obj` with `write_mesh`) and rebuilt by every stage.
+    Sample { sample: Value, write_mesh: bool },
+}
+
+impl BodySpec {
+    /// The sampler of a sampled body (checked when the config was read).
+    pub fn sampler(&self) -> Option<gf_body::BodySampler> {
+        match self {
+            BodySpec::Sample { sample, .. } => gf_body::BodySampler::from_json(sample).ok(),
+            _ => None,
+        }
+    }
 }
 
 /// A resolved dataset config.
@@ -346,7 +359,24 @@ fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, Co
             let path = std::fs::canonicalize(&p).unwrap_or(p);
             Ok(BodySpec::Obj { file_name, path, sha256 })
         }
-        Some(_) => Err(bad(file, "$.body", "expected \"default\" or {\"obj\": \"body.obj\"}")),
+        Some(Value::Object(o)) if o.contains_key("sample") => {
+            if let Some(k) = o.keys().find(|k| *k != "sample" && *k != "write_mesh") {
+                return Err(bad(file, &format!("$.body.{k}"), "unknown key (known: sample, write_mesh)"));
+            }
+            gf_body::BodySampler::from_json(&o["sample"])
+                .map_err(|(path, msg)| bad(file, &format!("$.body.sample{path}"), msg))?;
+            let write_mesh = match o.get("write_mesh") {
+                None => false,
+                Some(Value::Bool(b)) => *b,
+                Some(_) => return Err(bad(file, "$.body.write_mesh", "expected true or false")),
+            };
+            Ok(BodySpec::Sample { sample: o["sample"].clone(), write_mesh })
+        }
+        Some(_) => Err(bad(
+            file,
+            "$.body",
+            "expected \"default\", {\"obj\": \"body.obj\"} or {\"sample\": \"population\" | {ranges}}",
+        )),
     }
 }
 

@@ -191,8 +191,17 @@ impl Farm {
             None => Vec::new(),
         };
         if t.id.stage == Stage::Drape {
-            // The drape reads the design, not its pictures.
+            // The drape reads the design, not its pictures (its body comes below).
             inputs.retain(|a| a.name.as_str() == crate::dataset::layout::SPEC_FILE);
+        }
+        if t.id.stage.is_leased() && matches!(self.config().body, super::config::BodySpec::Sample { .. }) {
+            // Every leased stage rebuilds the garment's own body from its record.
+            let record = crate::dataset::layout::body_json(&t.id.garment);
+            if let Ok(TaskState::Done { artifacts, .. }) =
+                st.find(&TaskId::new(t.id.garment.clone(), Stage::Sample)).map(|u| &st.tasks[u].rec.state)
+            {
+                inputs.extend(artifacts.iter().filter(|a| a.name.as_str() == record).cloned());
+            }
         }
         if let (true, Some(body)) = (t.id.stage.is_leased(), &self.plan.body_input) {
             inputs.push(body.clone());

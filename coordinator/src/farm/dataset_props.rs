@@ -77,7 +77,11 @@ pub fn build(plan: &Plan, st: &State) -> Value {
         "templates": if file_names.len() == 1 { json!(file_names[0]) } else { json!(file_names) },
         "to_subfolders": true,
         "frozen": st.remaining == 0,
-        "body": match &c.body { BodySpec::Default => "default".to_owned(), BodySpec::Obj { file_name, .. } => file_name.clone() },
+        "body": match &c.body {
+            BodySpec::Default => json!("default"),
+            BodySpec::Obj { file_name, .. } => json!(file_name),
+            BodySpec::Sample { sample, .. } => json!({"sample": sample}),
+        },
     });
     let mut stage_time_sum = Map::new();
     let mut dead_letters = Map::new();

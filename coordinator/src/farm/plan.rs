@@ -58,7 +58,7 @@ impl Plan {
             .flat_map(|(gi, g)| c.stages.iter().map(move |s| (gi, TaskId::new(g.name.clone(), *s))))
             .collect();
         let body_input = match &c.body {
-            BodySpec::Default => None,
+            BodySpec::Default | BodySpec::Sample { .. } => None,
             BodySpec::Obj { sha256, .. } => {
                 let mut h = [0u8; 32];
                 for (i, b) in h.iter_mut().enumerate() {
@@ -141,6 +141,16 @@ impl Plan {
             (layout::pattern_svg(&garment.name), drawing.to_svg().into_bytes()),
             (layout::pattern_png(&garment.name), png),
         ];
+        let mut files = files.to_vec();
+        if let (Some(sampler), BodySpec::Sample { write_mesh, .. }) = (c.body.sampler(), &c.body) {
+            // The garment's body, a pure function of its seed like the design.
+            let m = sampler.sample(garment.seed);
+            files.push((layout::body_json(&garment.name), gf_body::BodyRecord::new(&m).to_json().into_bytes()));
+            if *write_mesh {
+                let mesh = gf_body::generate(&m).map_err(|e| format!("{}: body: {e}", garment.name))?;
+                files.push((layout::body_obj(&garment.name), mesh.to_obj_string().into_bytes()));
+            }
+        }
         let mut out = Vec::new();
         for (name, bytes) in files {
             write_atomic(&dir.join(&name), &bytes, true).map_err(|e| e.to_string())?;
