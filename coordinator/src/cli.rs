@@ -252,6 +252,10 @@ pub struct BenchScenariosArgs {
     /// sim config's fabric).
     #[arg(long, value_delimiter = ',')]
     pub fabrics: Vec<String>,
+    /// Bodies drawn from the population (women and men alternately), each design graded to its body; 0 =
+    /// the reference (or `--body`) body only.
+    #[arg(long, default_value_t = 0)]
+    pub bodies: usize,
 }
 
 #[derive(Debug, Args)]

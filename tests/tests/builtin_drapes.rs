@@ -216,3 +216,43 @@ fn bad_body_samplers_are_refused_before_anything_runs() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn a_graded_design_records_its_factors_and_follows_its_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("graded.json");
+    let body = json!({"sample": {"sex": "male", "hips": [96, 98], "height": [185, 186]}, "grade": true});
+    let c = json!({"seed": 2, "templates": [{"builtin": "skirt_flared", "count": 2}], "body": body});
+    std::fs::write(&cfg, c.to_string()).unwrap();
+    let out = dir.path().join("out");
+    assert_eq!(garmentfarm(&["run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 0);
+    let plain = dir.path().join("plain");
+    let mut c2 = c.clone();
+    c2["body"]["grade"] = json!(false);
+    std::fs::write(&cfg, c2.to_string()).unwrap();
+    assert_eq!(garmentfarm(&["run", cfg.to_str().unwrap(), "-o", plain.to_str().unwrap(), "--quiet"]), 0);
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        if !p.is_dir() {
+            continue;
+        }
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let spec = read_json(&p.join("specification.json"));
+        let g = &spec["properties"]["grading"];
+        let record = read_json(&p.join(format!("{name}_body.json")));
+        assert_eq!(g["body"], record, "{name}: the grading names the body");
+        // A skirt covers the hip station only: its width follows the hips (97 of the default 104.6 cm).
+        let h = g["horizontal"].as_f64().unwrap();
+        let want = record["measurements"]["hips"].as_f64().unwrap() / 104.6;
+        assert!((h - want).abs() < 1e-9, "{name}: horizontal {h}, hips ratio {want}");
+        assert!(g["vertical"].as_f64().unwrap() > 1.05, "{name}: a tall man's skirt is longer");
+        // The same design ungraded: every vertex scaled by the factors.
+        let ungraded = read_json(&plain.join(&name).join("specification.json"));
+        let (a, b) =
+            (&spec["pattern"]["panels"]["front"]["vertices"], &ungraded["pattern"]["panels"]["front"]["vertices"]);
+        for (va, vb) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+            assert!((va[0].as_f64().unwrap() - h * vb[0].as_f64().unwrap()).abs() < 1e-9, "{name}");
+        }
+        assert!(ungraded["properties"].get("grading").is_none());
+    }
+}

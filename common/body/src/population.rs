@@ -258,13 +258,19 @@ impl BodySampler {
     /// The body of one garment: a pure function of the sampler and `seed`. A draw the generator cannot build
     /// (the proportions of the parts do not fit together) is drawn again from the same stream.
     pub fn sample(&self, seed: u64) -> BodyMeasurements {
+        self.sample_of(seed, None)
+    }
+
+    /// [`BodySampler::sample`] of a given sex (`None`: drawn too).
+    pub fn sample_of(&self, seed: u64, sex: Option<Sex>) -> BodyMeasurements {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x626f_6479_0000_0001);
         // The sex is drawn once: redrawing it with the measurements would bias the mix toward the sex whose
         // draws are built more often.
-        let sex = match self {
+        let drawn = match self {
             BodySampler::Population => [Sex::Female, Sex::Male][rng.gen_range(0..2)],
             BodySampler::Ranges { sexes, .. } => sexes[rng.gen_range(0..sexes.len())],
         };
+        let sex = sex.unwrap_or(drawn);
         for _ in 0..64 {
             let m = match self {
                 BodySampler::Population => {

@@ -250,9 +250,23 @@ impl SimConfig {
     /// repeats the last one: a heavy flared skirt in a 300 N/m jersey still swung after 600 steps at 200
     /// iterations and came to rest in 129 at 400 (and ran 3 times faster).
     pub fn draping_cg_max_iterations(&self) -> usize {
+        (self.cg_max_iterations as f64 * self.stiffness_factor()).round() as usize
+    }
+
+    /// The CG tolerance while draping: `cg_tolerance` for the default material, tighter by the same factor
+    /// for stiffer cloth. The tolerance is relative to the right-hand side, which grows with the stiffness,
+    /// so the velocity error a solve leaves grows with it too: a denim dress (4000 N/m) jittered at the static
+    /// speed on 4-5 % of its nodes for 200 steps at 1e-3 and came to rest in 20 steps at 1e-4.
+    pub fn draping_cg_tolerance(&self) -> f64 {
+        self.cg_tolerance / self.stiffness_factor()
+    }
+
+    /// The square root of stretch stiffness over area density, relative to the default material's (at
+    /// least 1).
+    fn stiffness_factor(&self) -> f64 {
         let d = Material::default();
         let ratio = (self.material.stretch / self.material.density) / (d.stretch / d.density);
-        (self.cg_max_iterations as f64 * ratio.sqrt().max(1.0)).round() as usize
+        ratio.sqrt().max(1.0)
     }
 
     /// [`SimConfig::from_json_str`] of a parsed value.

@@ -62,7 +62,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         thickness: cfg.thickness_cm,
         self_thickness: cfg.self_thickness_cm,
         max_speed: cfg.max_speed,
-        cg_tolerance: cfg.cg_tolerance,
+        cg_tolerance: cfg.draping_cg_tolerance(),
         cg_max_iterations: cfg.draping_cg_max_iterations(),
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
@@ -113,6 +113,7 @@ pub fn drape_observed(
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
+    p.cg_tolerance = cfg.cg_tolerance;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
     // A soft membrane while sewing: a tight fit stretches as a whole to close its seams, instead of the

@@ -27,12 +27,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-/// A named fabric: its material values and where they come from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Preset {
-    pub name: &'static str,
-    pub description: &'static str,
-    /// The values that differ from [`Material::default`] (damping and compression stay).
+/// The material values a fabric sets (damping and compression stay the config's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FabricValues {
     pub density: f64,
     pub stretch: f64,
     pub shear: f64,
@@ -43,6 +40,45 @@ pub struct Preset {
     pub self_friction: f64,
 }
 
+impl FabricValues {
+    /// The fabric values of a material.
+    pub fn of(m: &Material) -> Self {
+        Self {
+            density: m.density,
+            stretch: m.stretch,
+            shear: m.shear,
+            bend: m.bend,
+            lockup_strain: m.lockup_strain,
+            lockup_ratio: m.lockup_ratio,
+            friction: m.friction,
+            self_friction: m.self_friction,
+        }
+    }
+
+    /// `base` with these values.
+    pub fn apply(&self, base: &Material) -> Material {
+        Material {
+            density: self.density,
+            stretch: self.stretch,
+            shear: self.shear,
+            bend: self.bend,
+            lockup_strain: self.lockup_strain,
+            lockup_ratio: self.lockup_ratio,
+            friction: self.friction,
+            self_friction: self.self_friction,
+            ..base.clone()
+        }
+    }
+}
+
+/// A named fabric: its material values and where they come from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preset {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub values: FabricValues,
+}
+
 /// The presets. Each comment gives the KES class values the numbers are taken from.
 pub const PRESETS: [Preset; 6] = [
     // Single jersey, 100 % cotton, 160 g/m^2: EMT 30-50 % (secant ~1.2 kN/m, initial a few hundred N/m,
@@ -50,83 +86,95 @@ pub const PRESETS: [Preset; 6] = [
     Preset {
         name: "cotton_jersey",
         description: "cotton single jersey (knit), 160 g/m^2",
-        density: 1.6e-5,
-        stretch: 300.0,
-        shear: 25.0,
-        bend: 0.05,
-        lockup_strain: 0.1,
-        lockup_ratio: 3.0,
-        friction: 0.4,
-        self_friction: 0.3,
+        values: FabricValues {
+            density: 1.6e-5,
+            stretch: 300.0,
+            shear: 25.0,
+            bend: 0.05,
+            lockup_strain: 0.1,
+            lockup_ratio: 3.0,
+            friction: 0.4,
+            self_friction: 0.3,
+        },
     },
     // Cotton poplin shirting, 120 g/m^2: EMT 3-5 % (secant ~12 kN/m), LT 0.6-0.7, G 0.8-1.5 gf/cm deg,
     // B 0.06-0.12 gf cm^2/cm (Kawabata & Niwa 1989, shirting class).
     Preset {
         name: "cotton_shirting",
         description: "woven cotton poplin shirting, 120 g/m^2",
-        density: 1.2e-5,
-        stretch: 2000.0,
-        shear: 60.0,
-        bend: 0.08,
-        lockup_strain: 0.03,
-        lockup_ratio: 3.0,
-        friction: 0.3,
-        self_friction: 0.3,
+        values: FabricValues {
+            density: 1.2e-5,
+            stretch: 2000.0,
+            shear: 60.0,
+            bend: 0.08,
+            lockup_strain: 0.03,
+            lockup_ratio: 3.0,
+            friction: 0.3,
+            self_friction: 0.3,
+        },
     },
     // 12 oz denim (3/1 twill), 400 g/m^2: EMT 4-8 %, G 2-4 gf/cm deg, B 0.6-1.5 gf cm^2/cm.
     Preset {
         name: "denim",
         description: "woven cotton denim, 12 oz (400 g/m^2)",
-        density: 4.0e-5,
-        stretch: 4000.0,
-        shear: 150.0,
-        bend: 0.8,
-        lockup_strain: 0.03,
-        lockup_ratio: 3.0,
-        friction: 0.45,
-        self_friction: 0.4,
+        values: FabricValues {
+            density: 4.0e-5,
+            stretch: 4000.0,
+            shear: 150.0,
+            bend: 0.8,
+            lockup_strain: 0.03,
+            lockup_ratio: 3.0,
+            friction: 0.45,
+            self_friction: 0.4,
+        },
     },
     // Silk chiffon / crepe de chine, 50 g/m^2: EMT 4-10 %, G 0.2-0.4 gf/cm deg, B 0.01-0.02 gf cm^2/cm.
     // Bending is kept at 0.02: below that, cloth meshed at 1.25-2 cm crumples at the scale of the mesh.
     Preset {
         name: "silk_chiffon",
         description: "woven silk chiffon, 50 g/m^2",
-        density: 5.0e-6,
-        stretch: 1000.0,
-        shear: 15.0,
-        bend: 0.02,
-        lockup_strain: 0.05,
-        lockup_ratio: 3.0,
-        friction: 0.2,
-        self_friction: 0.2,
+        values: FabricValues {
+            density: 5.0e-6,
+            stretch: 1000.0,
+            shear: 15.0,
+            bend: 0.02,
+            lockup_strain: 0.05,
+            lockup_ratio: 3.0,
+            friction: 0.2,
+            self_friction: 0.2,
+        },
     },
     // Worsted wool suiting, 250 g/m^2: EMT 3-6 %, LT 0.6, G 0.5-1.0 gf/cm deg, B 0.08-0.15 gf cm^2/cm
     // (Kawabata's men's suiting standard).
     Preset {
         name: "wool_suiting",
         description: "woven worsted wool suiting, 250 g/m^2",
-        density: 2.5e-5,
-        stretch: 2500.0,
-        shear: 45.0,
-        bend: 0.12,
-        lockup_strain: 0.03,
-        lockup_ratio: 3.0,
-        friction: 0.35,
-        self_friction: 0.3,
+        values: FabricValues {
+            density: 2.5e-5,
+            stretch: 2500.0,
+            shear: 45.0,
+            bend: 0.12,
+            lockup_strain: 0.03,
+            lockup_ratio: 3.0,
+            friction: 0.35,
+            self_friction: 0.3,
+        },
     },
     // Cotton-elastane stretch knit, 220 g/m^2: EMT 60-100 % with a soft start, G 0.2-0.4 gf/cm deg,
     // B 0.03-0.06 gf cm^2/cm.
     Preset {
         name: "stretch_knit",
         description: "cotton-elastane stretch knit, 220 g/m^2",
-        density: 2.2e-5,
-        stretch: 120.0,
-        shear: 12.0,
-        bend: 0.04,
-        lockup_strain: 0.3,
-        lockup_ratio: 3.0,
-        friction: 0.5,
-        self_friction: 0.4,
+        values: FabricValues {
+            density: 2.2e-5,
+            stretch: 120.0,
+            shear: 12.0,
+            bend: 0.04,
+            lockup_strain: 0.3,
+            lockup_ratio: 3.0,
+            friction: 0.5,
+            self_friction: 0.4,
+        },
     },
 ];
 
@@ -142,17 +190,7 @@ fn preset_names() -> String {
 impl Preset {
     /// The preset applied to `base` (damping and compression kept).
     pub fn apply(&self, base: &Material) -> Material {
-        Material {
-            density: self.density,
-            stretch: self.stretch,
-            shear: self.shear,
-            bend: self.bend,
-            lockup_strain: self.lockup_strain,
-            lockup_ratio: self.lockup_ratio,
-            friction: self.friction,
-            self_friction: self.self_friction,
-            ..base.clone()
-        }
+        self.values.apply(base)
     }
 }
 
@@ -197,29 +235,13 @@ pub enum FabricSpec {
 pub struct FabricRecord {
     /// The preset the values came from (or were drawn around), if any.
     pub preset: Option<String>,
-    pub density: f64,
-    pub stretch: f64,
-    pub shear: f64,
-    pub bend: f64,
-    pub lockup_strain: f64,
-    pub lockup_ratio: f64,
-    pub friction: f64,
-    pub self_friction: f64,
+    #[serde(flatten)]
+    pub values: FabricValues,
 }
 
 impl FabricRecord {
     pub fn new(preset: Option<&str>, m: &Material) -> Self {
-        Self {
-            preset: preset.map(str::to_owned),
-            density: m.density,
-            stretch: m.stretch,
-            shear: m.shear,
-            bend: m.bend,
-            lockup_strain: m.lockup_strain,
-            lockup_ratio: m.lockup_ratio,
-            friction: m.friction,
-            self_friction: m.self_friction,
-        }
+        Self { preset: preset.map(str::to_owned), values: FabricValues::of(m) }
     }
 }
 
@@ -342,7 +364,7 @@ mod tests {
             assert!(m.shear < m.stretch && m.bend > 0.0 && (0.1..=0.6).contains(&m.friction), "{}", p.name);
         }
         for woven in ["cotton_shirting", "denim", "wool_suiting", "silk_chiffon"] {
-            assert!(preset(woven).unwrap().stretch >= 1000.0, "{woven}");
+            assert!(preset(woven).unwrap().values.stretch >= 1000.0, "{woven}");
         }
     }
 

@@ -225,7 +225,25 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
 /// failure flag, and how long they take.
 pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let ts = templates_or_default(&args.templates)?;
-    let body = bench_body(args.body.as_ref())?;
+    // (label, sex, body); the population bodies are drawn from fixed seeds, women and men alternately.
+    let mut bodies: Vec<(String, &'static str, super::body::Body)> = Vec::new();
+    if args.bodies == 0 {
+        bodies.push(("reference".into(), "female", bench_body(args.body.as_ref())?));
+    }
+    for i in 0..args.bodies {
+        let sex = if i % 2 == 0 { gf_body::Sex::Female } else { gf_body::Sex::Male };
+        let m = gf_body::BodySampler::Population.sample_of(i as u64, Some(sex));
+        let mesh = gf_body::generate(&m).map_err(|e| CommandError::Other(anyhow::anyhow!("body {i}: {e}")))?;
+        let label = format!("{}{i}", &sex.as_str()[..1]);
+        println!(
+            "body {label}: {} cm, bust {:.1}, waist {:.1}, hips {:.1}",
+            m.height_cm.round(),
+            m.bust_cm,
+            m.waist_cm,
+            m.hips_cm
+        );
+        bodies.push((label.clone(), sex.as_str(), super::body::Body::generated(&label, &mesh, m)));
+    }
     let mut base = super::drape::load_config(args.sim.as_deref())?;
     base.resolution_cm = args.resolution;
     base.validate().map_err(|e| CommandError::input(format!("--resolution: {e}")))?;
@@ -251,14 +269,15 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let (mut defaults_clean, mut defaults_total, mut designs_clean, mut designs_total) = (0, 0, 0u64, 0u64);
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
     let mut per_fabric = Vec::new();
+    let mut per_sex: std::collections::BTreeMap<&str, (u64, u64, Vec<f64>)> = Default::default();
     println!(
-        "{:<30} {:<16} {:>8} {:>9}  {:<40} failure reasons (designs)",
-        "template", "fabric", "clean", "median s", "default"
+        "{:<30} {:<16} {:<10} {:>8} {:>9}  {:<40} failure reasons (designs)",
+        "template", "fabric", "body", "clean", "median s", "default"
     );
-    for (fabric, cfg) in &fabrics {
+    for ((fabric, cfg), (body_label, sex, body)) in fabrics.iter().flat_map(|f| bodies.iter().map(move |b| (f, b))) {
         let (mut fabric_walls, mut fabric_clean, mut fabric_total) = (Vec::new(), 0u64, 0u64);
         for t in &ts {
-            let dir = scratch.join(fabric).join(&t.name);
+            let dir = scratch.join(fabric).join(body_label).join(&t.name);
             std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
             // Index 0 is the template at its defaults, 1..=designs the random designs.
             let mut specs = vec![(format!("{}_default", t.name), Some(t.spec.clone()))];
@@ -282,9 +301,17 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
                     continue;
                 };
                 let spec_path = dir.join(format!("{name}.json"));
-                crate::dataset::atomic::write_atomic(&spec_path, spec.to_json_string().as_bytes(), false)?;
+                // On a population body the design is graded to it, as a dataset with `grade` does.
+                let text = match &body.measurements {
+                    Some(m) => {
+                        let g = super::grade::grading(spec, m);
+                        super::grade::graded_text(&super::grade::grade(spec, g), g, m)
+                    }
+                    None => spec.to_json_string(),
+                };
+                crate::dataset::atomic::write_atomic(&spec_path, text.as_bytes(), false)?;
                 let out = dir.join(name);
-                let s = super::drape::drape_file(&spec_path, &body, cfg, &[], None, &out)?;
+                let s = super::drape::drape_file(&spec_path, body, cfg, &[], None, &out)?;
                 walls.push(s.wall_seconds);
                 tracing::info!(template = %t.name, %fabric, design = %name, outcome = %outcome(&s), wall_s = s.wall_seconds, "scenario");
                 if k == 0 {
@@ -306,10 +333,15 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
             for (r, n) in template_reasons {
                 *reasons.entry(r).or_default() += n;
             }
+            let entry = per_sex.entry(sex).or_default();
+            entry.0 += clean;
+            entry.1 += args.designs;
+            entry.2.extend(walls.iter().copied());
             println!(
-                "{:<30} {:<16} {:>5}/{:<2} {:>9.2}  {:<40} {}",
+                "{:<30} {:<16} {:<10} {:>5}/{:<2} {:>9.2}  {:<40} {}",
                 t.name,
                 fabric,
+                body_label,
                 clean,
                 args.designs,
                 median(walls.clone()),
@@ -323,9 +355,17 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     if args.keep.is_none() {
         let _ = std::fs::remove_dir_all(&scratch);
     }
+    let mut fabric_rows: std::collections::BTreeMap<String, (u64, u64, Vec<f64>)> = Default::default();
     for (fabric, clean, total, walls) in per_fabric {
+        let e = fabric_rows.entry(fabric).or_default();
+        e.0 += clean;
+        e.1 += total;
+        e.2.extend(walls);
+    }
+    let rows = fabric_rows.into_iter().map(|(f, r)| (format!("fabric {f}"), r));
+    for (label, (clean, total, walls)) in rows.chain(per_sex.into_iter().map(|(s, r)| (format!("sex {s}"), r))) {
         println!(
-            "fabric {fabric:<16} designs clean {clean}/{total}; drape time median {:.2} s, p95 {:.2} s",
+            "{label:<24} designs clean {clean}/{total}; drape time median {:.2} s, p95 {:.2} s",
             median(walls.clone()),
             percentile(walls, 0.95)
         );

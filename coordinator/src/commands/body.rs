@@ -28,6 +28,11 @@ impl Body {
         }
     }
 
+    /// A body we built from `m`.
+    pub fn generated(name: &str, mesh: &gf_body::BodyMesh, m: gf_body::BodyMeasurements) -> Self {
+        Self { measurements: Some(m), ..Self::from_mesh(name.to_owned(), mesh) }
+    }
+
     /// Move each panel of `g` (placed around the default body) as a whole to where its centroid goes on this
     /// body, so it starts as clear of it as of the default one. Nothing moves on the default body or on a
     /// body read from a file.

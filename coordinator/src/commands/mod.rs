@@ -9,6 +9,7 @@ pub mod body;
 pub mod coordinator;
 pub mod drape;
 pub mod garment_obj;
+pub mod grade;
 pub mod render;
 pub mod run;
 pub mod sample;

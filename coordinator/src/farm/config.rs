@@ -52,7 +52,8 @@ pub enum BodySpec {
     Obj { file_name: String, path: PathBuf, sha256: String },
     /// Our body, one per garment drawn by the sampler (`sample`, as in the config), written by the sample
     /// stage as `<name>_body.json` (and `<name>_body.obj` with `write_mesh`) and rebuilt by every stage.
-    Sample { sample: Value, write_mesh: bool },
+    /// With `grade`, each design is graded to its body (`commands::grade`) before it is written and draped.
+    Sample { sample: Value, write_mesh: bool, grade: bool },
 }
 
 impl BodySpec {
@@ -360,17 +361,17 @@ fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, Co
             Ok(BodySpec::Obj { file_name, path, sha256 })
         }
         Some(Value::Object(o)) if o.contains_key("sample") => {
-            if let Some(k) = o.keys().find(|k| *k != "sample" && *k != "write_mesh") {
-                return Err(bad(file, &format!("$.body.{k}"), "unknown key (known: sample, write_mesh)"));
+            if let Some(k) = o.keys().find(|k| !["sample", "write_mesh", "grade"].contains(&k.as_str())) {
+                return Err(bad(file, &format!("$.body.{k}"), "unknown key (known: sample, write_mesh, grade)"));
             }
             gf_body::BodySampler::from_json(&o["sample"])
                 .map_err(|(path, msg)| bad(file, &format!("$.body.sample{path}"), msg))?;
-            let write_mesh = match o.get("write_mesh") {
-                None => false,
-                Some(Value::Bool(b)) => *b,
-                Some(_) => return Err(bad(file, "$.body.write_mesh", "expected true or false")),
+            let flag = |k: &str| match o.get(k) {
+                None => Ok(false),
+                Some(Value::Bool(b)) => Ok(*b),
+                Some(_) => Err(bad(file, &format!("$.body.{k}"), "expected true or false")),
             };
-            Ok(BodySpec::Sample { sample: o["sample"].clone(), write_mesh })
+            Ok(BodySpec::Sample { sample: o["sample"].clone(), write_mesh: flag("write_mesh")?, grade: flag("grade")? })
         }
         Some(_) => Err(bad(
             file,

@@ -134,20 +134,32 @@ impl Plan {
         };
         let dir = paths.dataset.join(&garment.name);
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        // The garment's body, a pure function of its seed like the design; with `grade` the design written
+        // (and draped) is graded to it.
+        let body = c.body.sampler().map(|s| s.sample(garment.seed));
+        let (spec, spec_text) = match (&body, &c.body) {
+            (Some(m), BodySpec::Sample { grade: true, .. }) => {
+                let g = crate::commands::grade::grading(&spec, m);
+                let graded = crate::commands::grade::grade(&spec, g);
+                let text = crate::commands::grade::graded_text(&graded, g, m);
+                (graded, text)
+            }
+            _ => {
+                let text = spec.to_json_string();
+                (spec, text)
+            }
+        };
         let drawing = Drawing::new(&spec, t.svg_scale, false);
         let png = drawing.to_png().ok_or_else(|| format!("{}: pattern drawing too large", garment.name))?;
-        let files: [(String, Vec<u8>); 3] = [
-            (layout::SPEC_FILE.to_owned(), spec.to_json_string().into_bytes()),
+        let mut files: Vec<(String, Vec<u8>)> = vec![
+            (layout::SPEC_FILE.to_owned(), spec_text.into_bytes()),
             (layout::pattern_svg(&garment.name), drawing.to_svg().into_bytes()),
             (layout::pattern_png(&garment.name), png),
         ];
-        let mut files = files.to_vec();
-        if let (Some(sampler), BodySpec::Sample { write_mesh, .. }) = (c.body.sampler(), &c.body) {
-            // The garment's body, a pure function of its seed like the design.
-            let m = sampler.sample(garment.seed);
-            files.push((layout::body_json(&garment.name), gf_body::BodyRecord::new(&m).to_json().into_bytes()));
+        if let (Some(m), BodySpec::Sample { write_mesh, .. }) = (&body, &c.body) {
+            files.push((layout::body_json(&garment.name), gf_body::BodyRecord::new(m).to_json().into_bytes()));
             if *write_mesh {
-                let mesh = gf_body::generate(&m).map_err(|e| format!("{}: body: {e}", garment.name))?;
+                let mesh = gf_body::generate(m).map_err(|e| format!("{}: body: {e}", garment.name))?;
                 files.push((layout::body_obj(&garment.name), mesh.to_obj_string().into_bytes()));
             }
         }

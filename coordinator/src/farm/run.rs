@@ -289,3 +289,34 @@ fn progress_bar(show: bool) -> indicatif::ProgressBar {
     );
     bar
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn the_summary_counts_clean_garments_and_failures_per_flag() {
+        let props = json!({
+            "size": 5,
+            "generator": {"stats": {"fails": {"sampling": ["e"]}}},
+            "sim": {"stats": {"fails": {"slid_off": ["a"], "intersect_self": ["a", "b"], "crashes": []}}},
+            "farm": {"dead_letters": {"render": ["c"]}},
+        });
+        let (clean, fails) = failure_summary(&props);
+        assert_eq!(clean, 1);
+        let want: BTreeMap<String, u64> =
+            [("generator.sampling", 1), ("sim.intersect_self", 2), ("sim.slid_off", 1), ("dead.render", 1)]
+                .into_iter()
+                .map(|(k, v)| (k.to_owned(), v))
+                .collect();
+        assert_eq!(fails, want);
+        let r = RunReport { garments: 5, tasks_done: 12, dead: 1, skipped: 0, seconds: 3.25, clean, fails };
+        let text = r.text(Path::new("out"));
+        assert!(
+            text.starts_with("dataset out complete in 3.2 s: 5 garments, 1 clean (20 %); failed by flag:"),
+            "{text}"
+        );
+        assert!(text.contains("sim.slid_off 1"), "{text}");
+    }
+}
