@@ -93,7 +93,7 @@ spec:
         - name: token
           secret:
             secretName: garmentfarm-token
-            defaultMode: 0400
+            defaultMode: 0440
   volumeClaimTemplates:
     - metadata:
         name: data

@@ -22,9 +22,12 @@ spec:
       # Longer than one heartbeat period (a third of lease_seconds, 20 s by default) plus an upload, so a
       # stopping worker can give its leases back (or finish them with --on-term finish).
       terminationGracePeriodSeconds: 120
+      # fsGroup: the token's secret volume is mounted root:10001, readable by the group (0440 below); with no
+      # fsGroup and 0400 the worker (uid 10001) could not read its own token.
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
+        fsGroup: 10001
       containers:
         - name: worker
           image: garmentfarm:latest
@@ -66,4 +69,4 @@ spec:
         - name: token
           secret:
             secretName: garmentfarm-token
-            defaultMode: 0400
+            defaultMode: 0440

@@ -335,3 +335,43 @@ fn readme_cargo_run_picks_the_garmentfarm_binary() {
         .collect();
     assert_eq!(bins, ["garmentfarm"], "binaries `cargo run` chooses from at the top");
 }
+
+/// Every Kubernetes pod that mounts a secret can read it: a non-root `runAsUser` needs an `fsGroup` and a
+/// group-readable `defaultMode` (secret files are owned by root, group fsGroup), or a mode readable by all.
+#[test]
+fn kubernetes_pods_can_read_their_secrets() {
+    let mut checked = 0;
+    for f in files(&[".yaml"]) {
+        let text = std::fs::read_to_string(&f).unwrap();
+        for doc in serde_yaml::Deserializer::from_str(&text) {
+            let v: serde_yaml::Value = <serde_yaml::Value as serde::Deserialize>::deserialize(doc).unwrap();
+            let Some(pod) = v.get("spec").and_then(|s| s.get("template")).and_then(|t| t.get("spec")) else {
+                continue;
+            };
+            let sc = pod.get("securityContext");
+            let user = sc.and_then(|s| s.get("runAsUser")).and_then(|u| u.as_u64()).unwrap_or(0);
+            let group = sc.and_then(|s| s.get("fsGroup")).and_then(|g| g.as_u64());
+            for vol in pod.get("volumes").and_then(|v| v.as_sequence()).into_iter().flatten() {
+                let Some(secret) = vol.get("secret") else { continue };
+                // Kubernetes reads `0440` as octal (YAML 1.1); our YAML 1.2 reader gives the text: read it as
+                // octal. A plain number is decimal (256 = 0400). The default mode is 0644.
+                let mode = match secret.get("defaultMode") {
+                    None => 0o644,
+                    Some(serde_yaml::Value::Number(n)) => n.as_u64().unwrap(),
+                    Some(serde_yaml::Value::String(t)) => u64::from_str_radix(t.trim_start_matches("0o"), 8)
+                        .unwrap_or_else(|e| panic!("{}: defaultMode `{t}`: {e}", f.display())),
+                    Some(other) => panic!("{}: defaultMode {other:?}", f.display()),
+                };
+                let name = vol.get("name").and_then(|n| n.as_str()).unwrap_or("?");
+                let readable = user == 0 || mode & 0o004 != 0 || (group.is_some() && mode & 0o040 != 0);
+                assert!(
+                    readable,
+                    "{}: volume `{name}`: uid {user} cannot read a secret of mode {mode:o} (fsGroup {group:?})",
+                    f.display()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 2, "the coordinator and the worker mount the token ({checked} secret volumes seen)");
+}
