@@ -3,23 +3,32 @@
 //! finished and the dataset equals an uninterrupted run (`garmentfarm bench crash`, which checks all that;
 //! `garmentfarm bench crash --kills 100` is the long stress, outside CI).
 
+use std::path::Path;
 use std::process::Command;
+
+/// `garmentfarm bench crash [config] --kills N` with two workers in `dir`; returns its report, which must
+/// say the datasets are equal.
+fn crash_stress(config: Option<&Path>, kills: u32, max_life_ms: u32, dir: &Path) -> String {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_garmentfarm-testbin"));
+    c.args(["bench", "crash"]);
+    if let Some(cfg) = config {
+        c.arg(cfg);
+    }
+    let (kills, life) = (kills.to_string(), max_life_ms.to_string());
+    c.args(["--kills", &kills, "--workers", "2", "--max-life-ms", &life, "--timeout", "400"]);
+    let out = c.arg("--dir").arg(dir).env("GF_TEST_SLEEP_MS", "100").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "bench crash failed:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("datasets equal"), "{stdout}");
+    stdout
+}
 
 #[test]
 fn coordinator_killed_ten_times_loses_and_doubles_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_garmentfarm-testbin"))
-        .args(["bench", "crash", "--kills", "10", "--workers", "2", "--max-life-ms", "1200", "--timeout", "400"])
-        .arg("--dir")
-        .arg(dir.path())
-        .env("GF_TEST_SLEEP_MS", "100")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "bench crash failed:\n{stdout}\n{stderr}");
+    let stdout = crash_stress(None, 10, 1200, dir.path());
     assert!(stdout.contains("10 coordinator kills"), "{stdout}");
-    assert!(stdout.contains("datasets equal"), "{stdout}");
 }
 
 /// Sampled bodies (and graded designs) survive coordinator kills: the dataset, with every `<name>_body.json`
@@ -38,19 +47,5 @@ fn sampled_bodies_are_the_same_after_coordinator_kills() {
         "backoff_seconds": {"base": 0.05, "max": 0.5},
     });
     std::fs::write(&config, c.to_string()).unwrap();
-    let scratch = dir.path().join("stress");
-    let out = Command::new(env!("CARGO_BIN_EXE_garmentfarm-testbin"))
-        .arg("bench")
-        .arg("crash")
-        .arg(&config)
-        .args(["--kills", "3", "--workers", "2", "--max-life-ms", "1500", "--timeout", "400"])
-        .arg("--dir")
-        .arg(&scratch)
-        .env("GF_TEST_SLEEP_MS", "100")
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "bench crash failed:\n{stdout}\n{stderr}");
-    assert!(stdout.contains("datasets equal"), "{stdout}");
+    crash_stress(Some(&config), 3, 1500, &dir.path().join("stress"));
 }
