@@ -32,6 +32,11 @@ use serde_json::{Map, Value};
 pub struct FabricValues {
     pub density: f64,
     pub stretch: f64,
+    /// Factor on `stretch` in compression. Cloth buckles at tiny in-plane compressive loads (the yarns bend),
+    /// so each preset keeps its compression stiffness at 5-15 N/m whatever its tensile stiffness: at the
+    /// default factor (0.05, 100 N/m for a 2000 N/m shirting) a shirting tee crumpled at the scale of the
+    /// mesh and failed `intersect_self` (334 self hits); at 5 N/m it is clean.
+    pub compression_ratio: f64,
     pub shear: f64,
     pub bend: f64,
     pub lockup_strain: f64,
@@ -46,6 +51,7 @@ impl FabricValues {
         Self {
             density: m.density,
             stretch: m.stretch,
+            compression_ratio: m.compression_ratio,
             shear: m.shear,
             bend: m.bend,
             lockup_strain: m.lockup_strain,
@@ -60,6 +66,7 @@ impl FabricValues {
         Material {
             density: self.density,
             stretch: self.stretch,
+            compression_ratio: self.compression_ratio,
             shear: self.shear,
             bend: self.bend,
             lockup_strain: self.lockup_strain,
@@ -89,6 +96,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 1.6e-5,
             stretch: 300.0,
+            compression_ratio: 0.05,
             shear: 25.0,
             bend: 0.05,
             lockup_strain: 0.1,
@@ -105,6 +113,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 1.2e-5,
             stretch: 2000.0,
+            compression_ratio: 0.0025,
             shear: 60.0,
             bend: 0.08,
             lockup_strain: 0.03,
@@ -120,6 +129,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 4.0e-5,
             stretch: 4000.0,
+            compression_ratio: 0.00125,
             shear: 150.0,
             bend: 0.8,
             lockup_strain: 0.03,
@@ -136,6 +146,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 5.0e-6,
             stretch: 1000.0,
+            compression_ratio: 0.005,
             shear: 15.0,
             bend: 0.02,
             lockup_strain: 0.05,
@@ -152,6 +163,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 2.5e-5,
             stretch: 2500.0,
+            compression_ratio: 0.002,
             shear: 45.0,
             bend: 0.12,
             lockup_strain: 0.03,
@@ -168,6 +180,7 @@ pub const PRESETS: [Preset; 6] = [
         values: FabricValues {
             density: 2.2e-5,
             stretch: 120.0,
+            compression_ratio: 0.05,
             shear: 12.0,
             bend: 0.04,
             lockup_strain: 0.3,
@@ -195,13 +208,23 @@ impl Preset {
 }
 
 /// The properties a config may sample.
-pub const PROPERTIES: [&str; 8] =
-    ["density", "stretch", "shear", "bend", "lockup_strain", "lockup_ratio", "friction", "self_friction"];
+pub const PROPERTIES: [&str; 9] = [
+    "density",
+    "stretch",
+    "compression_ratio",
+    "shear",
+    "bend",
+    "lockup_strain",
+    "lockup_ratio",
+    "friction",
+    "self_friction",
+];
 
 fn property_mut<'a>(m: &'a mut Material, name: &str) -> &'a mut f64 {
     match name {
         "density" => &mut m.density,
         "stretch" => &mut m.stretch,
+        "compression_ratio" => &mut m.compression_ratio,
         "shear" => &mut m.shear,
         "bend" => &mut m.bend,
         "lockup_strain" => &mut m.lockup_strain,
