@@ -256,3 +256,63 @@ fn a_graded_design_records_its_factors_and_follows_its_body() {
         assert!(ungraded["properties"].get("grading").is_none());
     }
 }
+
+#[test]
+fn body_from_a_bad_record_is_refused_naming_the_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("body.obj");
+    let record = |v: Value| {
+        let p = dir.path().join("r_body.json");
+        std::fs::write(&p, v.to_string()).unwrap();
+        p
+    };
+    let good = json!({"sex": "male", "model": gf_body::BODY_MODEL, "measurements": {"height": 178.9, "bust": 102.8,
+        "waist": 89.0, "hips": 102.9, "shoulder_width": 44.4, "arm_length": 69.9, "inseam": 80.2}});
+    let mut cases = Vec::new();
+    let mut other_model = good.clone();
+    other_model["model"] = json!("garmentfarm-body-0");
+    cases.push((other_model, "model:"));
+    let mut sex = good.clone();
+    sex["sex"] = json!("other");
+    cases.push((sex, "sex:"));
+    let mut short = good.clone();
+    short["measurements"]["height"] = json!(20.0);
+    cases.push((short, "measurements: measurement `height_cm`"));
+    let mut missing = good.clone();
+    missing["measurements"].as_object_mut().unwrap().remove("hips");
+    cases.push((missing, "missing field `hips`"));
+    for (v, want) in cases {
+        let p = record(v);
+        let err = garmentfarm::commands::body::from_record(&p).unwrap_err().to_string();
+        assert!(err.contains(&p.display().to_string()) && err.contains(want), "{err}");
+        assert_eq!(garmentfarm(&["body", "--from", p.to_str().unwrap(), "-o", out.to_str().unwrap()]), 2);
+        assert!(!out.exists(), "nothing is written for a bad record");
+    }
+    let p = record(good);
+    assert_eq!(garmentfarm(&["body", "--from", p.to_str().unwrap(), "-o", out.to_str().unwrap()]), 0);
+}
+
+#[test]
+fn fabrics_chosen_per_garment_are_the_same_for_1_and_2_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("fabrics.json");
+    let sim = json!({"resolution_cm": RESOLUTION, "fabric": {"choose": ["cotton_jersey", "stretch_knit"]}});
+    let c = json!({"seed": 4, "templates": [{"builtin": "skirt_pencil_4", "count": 4}], "stages": ["sample", "drape"], "sim": sim});
+    std::fs::write(&cfg, c.to_string()).unwrap();
+    let fabrics = |threads: &str| -> Value {
+        let out = dir.path().join(format!("t{threads}"));
+        let args = ["--threads", threads, "run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+        assert_eq!(garmentfarm(&args), 0);
+        read_json(&out.join("dataset_properties.json"))["sim"]["stats"]["fabric"].clone()
+    };
+    let (one, two) = (fabrics("1"), fabrics("2"));
+    assert_eq!(one, two);
+    let presets: std::collections::BTreeSet<&str> =
+        one.as_object().unwrap().values().map(|f| f["preset"].as_str().unwrap()).collect();
+    assert_eq!(one.as_object().unwrap().len(), 4);
+    assert!(presets.len() == 2, "both presets drawn over 4 garments: {presets:?}");
+    for f in one.as_object().unwrap().values() {
+        let p = gf_sim::fabric::preset(f["preset"].as_str().unwrap()).unwrap();
+        assert_eq!(f["stretch"].as_f64().unwrap(), p.values.stretch, "{f}");
+    }
+}

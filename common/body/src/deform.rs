@@ -14,14 +14,14 @@ use crate::measurements::BodyMeasurements;
 use crate::pchip::Pchip;
 
 /// Soles of the default body (cm), the reference body's floor.
-pub(crate) const FLOOR_Y: f64 = -112.07;
+pub const FLOOR_Y: f64 = -112.07;
 /// Top of the default head (cm).
 pub(crate) const HEAD_TOP_Y: f64 = 53.77;
 /// Torso stations (default heights, cm) whose rings carry the hip, waist and bust girths; between the bust
 /// and the chest top the breadth turns from the bust's factor to the shoulder width's.
-pub(crate) const HIP_Y: f64 = -31.0;
-pub(crate) const WAIST_Y: f64 = -4.0;
-pub(crate) const BUST_Y: f64 = 7.0;
+pub const HIP_Y: f64 = -31.0;
+pub const WAIST_Y: f64 = -4.0;
+pub const BUST_Y: f64 = 7.0;
 const CHEST_TOP_Y: f64 = 13.0;
 /// Default knee and upper-thigh heights (cm): the lower leg takes half the hip factor.
 const KNEE_Y: f64 = -70.0;

@@ -303,10 +303,7 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
                 let spec_path = dir.join(format!("{name}.json"));
                 // On a population body the design is graded to it, as a dataset with `grade` does.
                 let text = match &body.measurements {
-                    Some(m) => {
-                        let g = super::grade::grading(spec, m);
-                        super::grade::graded_text(&super::grade::grade(spec, g), g, m)
-                    }
+                    Some(m) => super::grade::graded(spec, m).1,
                     None => spec.to_json_string(),
                 };
                 crate::dataset::atomic::write_atomic(&spec_path, text.as_bytes(), false)?;

@@ -40,16 +40,20 @@ impl Body {
         let Some(m) = self.measurements.filter(|m| *m != gf_body::BodyMeasurements::default()) else {
             return;
         };
-        for k in 0..g.panels.len() {
-            let members: Vec<usize> = (0..g.positions.len()).filter(|&v| g.vertex_panel[v].0 == k).collect();
-            if members.is_empty() {
-                continue;
-            }
-            let c = members.iter().map(|&v| g.positions[v]).sum::<DVec3>() / members.len() as f64;
-            let moved = DVec3::from(gf_body::place_for(&m, c.to_array()));
-            for v in members {
-                g.positions[v] += moved - c;
-            }
+        let mut sums = vec![(DVec3::ZERO, 0usize); g.panels.len()];
+        for (p, k) in g.positions.iter().zip(&g.vertex_panel) {
+            sums[k.0].0 += *p;
+            sums[k.0].1 += 1;
+        }
+        let shifts: Vec<DVec3> = sums
+            .iter()
+            .map(|&(sum, n)| {
+                let c = sum / n.max(1) as f64;
+                DVec3::from(gf_body::place_for(&m, c.to_array())) - c
+            })
+            .collect();
+        for (p, k) in g.positions.iter_mut().zip(&g.vertex_panel) {
+            *p += shifts[k.0];
         }
     }
 }
@@ -99,7 +103,7 @@ pub fn from_record(path: &Path) -> Result<gf_body::BodyMeasurements, CommandErro
 pub fn load_record(path: &Path) -> Result<Body, CommandError> {
     let m = from_record(path)?;
     let mesh = gf_body::generate(&m).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
-    Ok(Body { measurements: Some(m), ..Body::from_mesh(path.display().to_string(), &mesh) })
+    Ok(Body::generated(&path.display().to_string(), &mesh, m))
 }
 
 pub fn run(args: &BodyArgs) -> Result<(), CommandError> {

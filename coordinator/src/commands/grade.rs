@@ -12,10 +12,8 @@ use gf_body::BodyMeasurements;
 use gf_pattern::Spec;
 use serde_json::json;
 
-/// Heights (cm, default body) of the girth stations.
-const STATIONS: [(f64, usize); 3] = [(7.0, 0), (-4.0, 1), (-31.0, 2)];
-/// Default crotch height (cm, the default body's frame: floor at -112.07 plus the inseam).
-const CROTCH_Y: f64 = -112.07 + 77.7;
+/// The default body's girth stations (bust, waist, hips), by height.
+const STATIONS: [(f64, usize); 3] = [(gf_body::BUST_Y, 0), (gf_body::WAIST_Y, 1), (gf_body::HIP_Y, 2)];
 
 /// The factors a design is graded by.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,7 +34,8 @@ pub fn grading(spec: &Spec, m: &BodyMeasurements) -> Grading {
     } else {
         covered.iter().sum::<f64>() / covered.len() as f64
     };
-    let vertical = if lo > CROTCH_Y {
+    let crotch_y = gf_body::FLOOR_Y + d.inseam_cm;
+    let vertical = if lo > crotch_y {
         (m.height_cm - m.inseam_cm) / (d.height_cm - d.inseam_cm)
     } else {
         m.height_cm / d.height_cm
@@ -45,7 +44,7 @@ pub fn grading(spec: &Spec, m: &BodyMeasurements) -> Grading {
 }
 
 /// `spec` graded by `g`: every panel's vertices scaled about its origin.
-pub fn grade(spec: &Spec, g: Grading) -> Spec {
+fn grade(spec: &Spec, g: Grading) -> Spec {
     let mut out = spec.clone();
     for p in &mut out.panels {
         for v in &mut p.vertices {
@@ -56,8 +55,16 @@ pub fn grade(spec: &Spec, g: Grading) -> Spec {
     out
 }
 
-/// The graded spec's text, with the factors recorded under `properties.grading`.
-pub fn graded_text(spec: &Spec, g: Grading, body: &BodyMeasurements) -> String {
+/// `spec` graded to the body of measurements `m`, and its text with the factors recorded under
+/// `properties.grading`.
+pub fn graded(spec: &Spec, m: &BodyMeasurements) -> (Spec, String) {
+    let g = grading(spec, m);
+    let graded = grade(spec, g);
+    let text = graded_text(&graded, g, m);
+    (graded, text)
+}
+
+fn graded_text(spec: &Spec, g: Grading, body: &BodyMeasurements) -> String {
     let mut v = spec.to_value();
     if let Some(props) = v.get_mut("properties").and_then(|p| p.as_object_mut()) {
         props.insert(

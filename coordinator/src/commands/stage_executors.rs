@@ -79,9 +79,8 @@ impl StageExecutor for DrapeExecutor {
         stats.values.insert("vertices".into(), (s.nodes as u64).into());
         stats.timings.insert("sim_time".into(), s.wall_seconds);
         stats.records.insert("fabric".into(), serde_json::json!(s.fabric));
-        if let Some(record) = task.inputs.get(&crate::dataset::layout::body_json(&task.garment)) {
-            let m = body::from_record(record).map_err(failure)?;
-            stats.records.insert("body".into(), serde_json::json!(gf_body::BodyRecord::new(&m)));
+        if let Some(m) = &body.measurements {
+            stats.records.insert("body".into(), serde_json::json!(gf_body::BodyRecord::new(m)));
         }
         let names = Stage::Drape.artifact_names(&task.garment);
         // A pattern that could not be meshed has no mesh, only its stats.

@@ -34,6 +34,8 @@ pub struct Plan {
     pub tasks: Vec<(usize, TaskId)>,
     /// The `body.obj` input of leased tasks, when the run uses an OBJ body.
     pub body_input: Option<ArtifactEntry>,
+    /// The body sampler, when the run samples a body per garment.
+    pub body_sampler: Option<gf_body::BodySampler>,
 }
 
 impl Plan {
@@ -68,7 +70,8 @@ impl Plan {
             }
         }
         .map(|(name, sha256)| ArtifactEntry { name, size: 0, sha256 });
-        let mut plan = Self { meta, templates, garments, tasks, body_input };
+        let body_sampler = c.body.sampler();
+        let mut plan = Self { meta, templates, garments, tasks, body_input, body_sampler };
         if let (Some(b), BodySpec::Obj { path, .. }) = (&mut plan.body_input, &plan.meta.config.body) {
             b.size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
         }
@@ -85,7 +88,7 @@ impl Plan {
             .map(|(gi, g)| (gi, TaskId::new(g.name.clone(), gf_task::Stage::Drape)))
             .collect();
         let meta = RunMeta { version: 1, config, folder: folder.to_owned() };
-        Self { meta, templates: Vec::new(), garments, tasks, body_input: None }
+        Self { meta, templates: Vec::new(), garments, tasks, body_input: None, body_sampler: None }
     }
 
     /// The template copies in the dataset root and the body in the database folder. Idempotent (same bytes
@@ -136,14 +139,9 @@ impl Plan {
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         // The garment's body, a pure function of its seed like the design; with `grade` the design written
         // (and draped) is graded to it.
-        let body = c.body.sampler().map(|s| s.sample(garment.seed));
+        let body = self.body_sampler.as_ref().map(|s| s.sample(garment.seed));
         let (spec, spec_text) = match (&body, &c.body) {
-            (Some(m), BodySpec::Sample { grade: true, .. }) => {
-                let g = crate::commands::grade::grading(&spec, m);
-                let graded = crate::commands::grade::grade(&spec, g);
-                let text = crate::commands::grade::graded_text(&graded, g, m);
-                (graded, text)
-            }
+            (Some(m), BodySpec::Sample { grade: true, .. }) => crate::commands::grade::graded(&spec, m),
             _ => {
                 let text = spec.to_json_string();
                 (spec, text)
