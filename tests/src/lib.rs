@@ -103,3 +103,21 @@ pub fn tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     out.sort();
     out
 }
+
+/// The GarmentCode reference designs (`../shared/reference/garmentcode/specs/gc_NNN/`), sorted.
+pub fn garmentcode_designs() -> Vec<PathBuf> {
+    let dir = reference().join("garmentcode/specs");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .filter_map(|e| Some(e.ok()?.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    v.sort();
+    v
+}
+
+/// The spec file of a GarmentCode reference design folder.
+pub fn garmentcode_spec(design: &std::path::Path) -> PathBuf {
+    let name = design.file_name().unwrap().to_string_lossy();
+    design.join(format!("{name}_specification.json"))
+}

@@ -32,13 +32,11 @@ fn outline_corner_angles(spec: &Spec) -> Vec<f64> {
         .iter()
         .map(|p| {
             let mut m = 180.0f64;
-            for (i, e) in p.edges.iter().enumerate() {
-                let prev = &p.edges[(i + p.edges.len() - 1) % p.edges.len()];
-                let (s, t) = p.edge_points(e);
-                let (ps, _) = p.edge_points(prev);
-                // Tangent directions at the corner (control points for curves).
-                let out = e.control_point(s, t).unwrap_or(t) - s;
-                let inn = prev.control_point(ps, s).unwrap_or(ps) - s;
+            for i in 0..p.edges.len() {
+                let prev = (i + p.edges.len() - 1) % p.edges.len();
+                // Tangent directions at the corner.
+                let out = p.edge_shape(i).derivative(0.0);
+                let inn = -p.edge_shape(prev).derivative(1.0);
                 let a = (out.dot(inn) / (out.length() * inn.length())).clamp(-1.0, 1.0).acos().to_degrees();
                 m = m.min(a);
             }
@@ -51,7 +49,7 @@ fn check(name: &str, spec: &Spec) -> usize {
     let g = assemble(spec, &AssemblyOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
     for s in &g.seams {
         let st = &spec.stitches[s.stitch];
-        let [a, b] = st.0;
+        let [a, b] = st.sides;
         assert_eq!(
             g.edge_vertices[a.panel.0][a.edge].len(),
             g.edge_vertices[b.panel.0][b.edge].len(),
@@ -62,7 +60,7 @@ fn check(name: &str, spec: &Spec) -> usize {
     let corners = outline_corner_angles(spec);
     for (pi, panel) in spec.panels.iter().enumerate() {
         let (area, min_angle, min_area) = panel_stats(&g, pi);
-        let exact = gf_mesh::flatten::exact_area(panel);
+        let exact = panel.area();
         assert!(min_area > 1e-6, "{name}/{}: degenerate triangle (area {min_area})", panel.name);
         assert!(((area - exact) / exact).abs() < 0.005, "{name}/{}: mesh area {area} vs exact {exact}", panel.name);
         let floor = MIN_ANGLE_DEG.min(corners[pi] / 2.0);
@@ -116,7 +114,7 @@ fn seams_pair_head_to_tail_and_labels_follow() {
     let (spec, _) = gf_pattern::load_spec_file(&reference().join("templates/skirt_2_panels.json")).unwrap();
     let g = assemble(&spec, &AssemblyOptions::default()).unwrap();
     for s in &g.seams {
-        let [a, b] = spec.stitches[s.stitch].0;
+        let [a, b] = spec.stitches[s.stitch].sides;
         let va = &g.edge_vertices[a.panel.0][a.edge];
         let vb = &g.edge_vertices[b.panel.0][b.edge];
         assert_eq!(s.pairs[0], [va[0], *vb.last().unwrap()], "start of A meets end of B");

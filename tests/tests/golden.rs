@@ -19,7 +19,7 @@ fn golden_layout(spec: &Spec) -> Value {
                 "vertices": p.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
                 "edges": p.edges.iter().map(|e| json!({
                     "endpoints": [e.start, e.end],
-                    "curvature": e.curvature.map(|c| [c.x, c.y]),
+                    "curvature": e.quadratic().map(|c| [c.x, c.y]),
                 })).collect::<Vec<_>>(),
             })
         })
@@ -28,7 +28,11 @@ fn golden_layout(spec: &Spec) -> Value {
         .stitches
         .iter()
         .map(|s| {
-            json!(s.0.iter().map(|r| json!({"edge": r.edge, "panel": spec.panel(r.panel).name})).collect::<Vec<_>>())
+            json!(s
+                .sides
+                .iter()
+                .map(|r| json!({"edge": r.edge, "panel": spec.panel(r.panel).name}))
+                .collect::<Vec<_>>())
         })
         .collect();
     json!({

@@ -87,7 +87,7 @@ proptest! {
                 prop_assert!((*va - *vb).length() < 1e-9, "{name}/{}: {va} vs {vb}", a.name);
             }
             for (ea, eb) in a.edges.iter().zip(&b.edges) {
-                let d = ea.curvature.zip(eb.curvature).map_or(0.0, |(x, y)| (x - y).length());
+                let d = ea.quadratic().zip(eb.quadratic()).map_or(0.0, |(x, y)| (x - y).length());
                 prop_assert!(d < 1e-9, "{name}/{}: curvature", a.name);
             }
         }

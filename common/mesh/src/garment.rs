@@ -5,7 +5,7 @@ use crate::flatten::{edge_length, edge_points, segment_counts};
 use crate::panel_mesh::triangulate;
 use crate::MeshError;
 use gf_pattern::math::{Vec2, Vec3};
-use gf_pattern::{PanelId, Spec};
+use gf_pattern::{Format, PanelId, Spec};
 
 /// Default target edge length of the cloth mesh (cm): a reference tee gets about 5k vertices, the size at
 /// which the drape stays within seconds on two cores.
@@ -116,10 +116,29 @@ pub fn assemble(spec: &Spec, opts: &AssemblyOptions) -> Result<Garment, MeshErro
             let pts = edge_points(panel, ei, n);
             outline.extend_from_slice(&pts[..n]);
         }
+        // 2021 loops are counter-clockwise once normalised; GarmentCode's run either way, with the loop's
+        // right-hand normal pointing out of the body (GARMENTCODE.md 2.5). Triangles follow the loop.
+        let clockwise = match spec.format {
+            Format::GarmentCode => crate::panel_mesh::polygon_area(&outline) < 0.0,
+            Format::Pattern2021 => false,
+        };
+        if clockwise {
+            outline.reverse();
+        }
         if crate::panel_mesh::polygon_area(&outline) <= 0.0 {
             return Err(err("outline is not counter-clockwise (normalise the spec first)".into()));
         }
-        let tri = triangulate(&outline, opts.resolution_cm).map_err(err)?;
+        let mut tri = triangulate(&outline, opts.resolution_cm).map_err(err)?;
+        if clockwise {
+            // Back to loop order: boundary vertex i of the reversed outline is nb - 1 - i of the loop.
+            let nb = outline.len();
+            outline.reverse();
+            tri.vertices[..nb].reverse();
+            let remap = |v: u32| if (v as usize) < nb { (nb - 1 - v as usize) as u32 } else { v };
+            for t in &mut tri.triangles {
+                *t = [remap(t[0]), remap(t[2]), remap(t[1])];
+            }
+        }
         let base = g.uv.len();
         let nb = outline.len();
         let edge_vertices = counts[pi]
@@ -145,13 +164,14 @@ pub fn assemble(spec: &Spec, opts: &AssemblyOptions) -> Result<Garment, MeshErro
     }
     g.on_seam = vec![false; g.uv.len()];
     for (si, st) in spec.stitches.iter().enumerate() {
-        let [a, b] = st.0;
+        let [a, b] = st.sides;
         let va = &g.edge_vertices[a.panel.0][a.edge];
         let vb = &g.edge_vertices[b.panel.0][b.edge];
         if va.len() != vb.len() {
             return Err(MeshError::Stitch { stitch: si, message: "edges got different vertex counts".into() });
         }
-        let head_to_head = opts.head_to_head_stitches.contains(&si);
+        // `--flip-seam` turns a stitch's pairing over, whichever way the spec sews it.
+        let head_to_head = st.right_wrong != opts.head_to_head_stitches.contains(&si);
         let n = va.len();
         let pairs: Vec<[u32; 2]> = (0..n).map(|k| [va[k], if head_to_head { vb[k] } else { vb[n - 1 - k] }]).collect();
         let lengths = [edge_length(spec.panel(a.panel), a.edge), edge_length(spec.panel(b.panel), b.edge)];

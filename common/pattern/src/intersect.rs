@@ -1,16 +1,18 @@
 //! 2D self-intersection test of panel outlines (SPEC B.5): strict segment-pair test within each panel, on the
 //! true curve geometry (default) or on the control polygon (the original rule).
 
-use crate::math::{quad_bezier, Vec2};
+use crate::curve::EdgeShape;
+use crate::math::Vec2;
 use crate::spec::{Panel, PanelId, Spec};
 
 /// Which outline the test looks at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IntersectionTest {
-    /// Each quadratic Bezier flattened into `CURVE_SEGMENTS` chords.
+    /// Each curved edge flattened into `CURVE_SEGMENTS` chords of equal parameter steps.
     #[default]
     Curve,
-    /// A curved edge as its two control-polygon segments [S, C], [C, E] (the 2021 rule; reports false hits).
+    /// A Bezier edge as its control polygon ([S, C], [C, E] for a quadratic: the 2021 rule, which reports false
+    /// hits); arcs as their true curve.
     ControlPolygon,
 }
 
@@ -21,18 +23,15 @@ pub const CURVE_SEGMENTS: usize = 24;
 /// The outline of a panel as a closed polyline, in loop order.
 pub fn outline(panel: &Panel, test: IntersectionTest, out: &mut Vec<Vec2>) {
     out.clear();
-    for e in &panel.edges {
-        let (s, t) = panel.edge_points(e);
-        out.push(s);
-        if let Some(c) = e.control_point(s, t) {
-            match test {
-                IntersectionTest::ControlPolygon => out.push(c),
-                IntersectionTest::Curve => {
-                    for k in 1..CURVE_SEGMENTS {
-                        out.push(quad_bezier(s, c, t, k as f64 / CURVE_SEGMENTS as f64));
-                    }
-                }
-            }
+    for ei in 0..panel.edges.len() {
+        let shape = panel.edge_shape(ei);
+        out.push(shape.start());
+        match (test, shape) {
+            (_, EdgeShape::Line { .. }) => {}
+            (IntersectionTest::ControlPolygon, EdgeShape::Quad { c, .. }) => out.push(c),
+            (IntersectionTest::ControlPolygon, EdgeShape::Cubic { c1, c2, .. }) => out.extend([c1, c2]),
+            // An arc has no control polygon: both rules test its true curve.
+            _ => shape.interior_points(CURVE_SEGMENTS, out),
         }
     }
 }

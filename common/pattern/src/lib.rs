@@ -10,6 +10,7 @@
 //! [`Edge`] loop, [`Parameter`] and [`Constraint`] with their [`Influence`]s. Panels are referred to by
 //! [`PanelId`] (the JSON dict order), edges by their index in the panel's loop. Units are centimetres.
 
+pub mod curve;
 pub mod draw;
 pub mod error;
 pub mod intersect;
@@ -21,12 +22,13 @@ pub mod params;
 pub mod sample;
 pub mod spec;
 
+pub use curve::{Curve, EdgeShape};
 pub use error::{FileError, SpecError};
 pub use intersect::IntersectionTest;
 pub use normalise::{normalise, NormaliseReport};
 pub use spec::{
-    Constraint, Direction, Edge, EdgeRef, Influence, InfluenceEdges, LengthEdge, Panel, PanelId, ParamKind, ParamValue,
-    Parameter, Properties, Spec, Stitch,
+    Constraint, Direction, Edge, EdgeRef, Format, Influence, InfluenceEdges, LengthEdge, Panel, PanelId, ParamKind,
+    ParamValue, Parameter, Properties, Spec, Stitch,
 };
 
 use std::path::Path;

@@ -2,6 +2,7 @@
 //! units to cm, translation normalisation, edge-loop normalisation with the flip rule, edge-id remapping,
 //! panel order, parameter unit scaling.
 
+use crate::curve::Curve;
 use crate::math::{cross2, euler_xyz_deg_to_mat, mat_to_euler_xyz_deg, Mat3, Vec2, Vec3};
 use crate::spec::{InfluenceEdges, PanelId, ParamKind, ParamValue, Spec};
 
@@ -20,10 +21,14 @@ pub fn normalise(spec: &mut Spec) -> NormaliseReport {
     if spec.properties.curvature_absolute {
         for panel in &mut spec.panels {
             for e in &mut panel.edges {
-                if let Some(c) = e.curvature {
-                    let (s, t) = (panel.vertices[e.start], panel.vertices[e.end]);
-                    e.curvature = Some(absolute_to_relative(s, t, c));
-                }
+                let (s, t) = (panel.vertices[e.start], panel.vertices[e.end]);
+                e.curvature = match e.curvature {
+                    Some(Curve::Quadratic(c)) => Some(Curve::Quadratic(absolute_to_relative(s, t, c))),
+                    Some(Curve::Cubic([a, b])) => {
+                        Some(Curve::Cubic([absolute_to_relative(s, t, a), absolute_to_relative(s, t, b)]))
+                    }
+                    other => other,
+                };
             }
         }
         spec.properties.curvature_absolute = false;
@@ -38,6 +43,12 @@ pub fn normalise(spec: &mut Spec) -> NormaliseReport {
                     *v *= k;
                 }
                 panel.translation *= k;
+                // Arc radii are absolute lengths (GarmentCode's own loader forgets to scale them).
+                for e in &mut panel.edges {
+                    if let Some(Curve::Circle { radius, .. }) = &mut e.curvature {
+                        *radius *= k;
+                    }
+                }
             }
             original_units = Some(u);
             spec.properties.units_in_meter = Some(100.0);
@@ -140,9 +151,7 @@ fn flip(panel: &mut crate::spec::Panel) {
         v.x = -v.x;
     }
     for e in &mut panel.edges {
-        if let Some(c) = &mut e.curvature {
-            c.y = -c.y;
-        }
+        e.curvature = e.curvature.map(Curve::mirrored);
     }
     panel.translation.x = -panel.translation.x;
     let r = euler_xyz_deg_to_mat(panel.rotation_deg);
@@ -153,7 +162,7 @@ fn flip(panel: &mut crate::spec::Panel) {
 /// Rewrite every reference to an edge of `panel` (stitches, parameter and constraint influences).
 fn remap_edges(spec: &mut Spec, panel: PanelId, map: impl Fn(usize) -> usize) {
     for st in &mut spec.stitches {
-        for side in &mut st.0 {
+        for side in &mut st.sides {
             if side.panel == panel {
                 side.edge = map(side.edge);
             }

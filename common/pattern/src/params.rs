@@ -1,6 +1,7 @@
 //! Parameters and constraints (SPEC B.2, B.3): applying values to the template geometry, constraints after
 //! them, and undoing both by inversion.
 
+use crate::curve::Curve;
 use crate::error::SpecError;
 use crate::math::Vec2;
 use crate::spec::{Direction, Influence, InfluenceEdges, LengthEdge, Panel, ParamKind, ParamValue, Spec};
@@ -109,12 +110,12 @@ fn apply_influences(
         match &inf.edges {
             InfluenceEdges::Curve(ids) => {
                 for k in order(ids.len()) {
-                    let c = panel.edges[ids[k]].curvature.as_mut().ok_or_else(|| {
-                        SpecError::invalid(
+                    let Some(Curve::Quadratic(c)) = panel.edges[ids[k]].curvature.as_mut() else {
+                        return Err(SpecError::invalid(
                             format!("pattern.panels.{}.edges[{}]", panel.name, ids[k]),
-                            "curve parameter on an edge without curvature",
-                        )
-                    })?;
+                            "curve parameter on an edge without a quadratic curvature",
+                        ));
+                    };
                     match vals.as_slice() {
                         [v] => c.y *= v,
                         [v0, v1] => {

@@ -1,6 +1,7 @@
 //! The 2021 spec model: typed panels, stitches, parameters and constraints, read from and written back into
 //! the original JSON document so that unknown keys, key order and untouched numbers survive a round trip.
 
+use crate::curve::{Curve, EdgeShape};
 use crate::error::SpecError;
 use crate::json::{num, num_array, set};
 use crate::math::{Vec2, Vec3};
@@ -18,13 +19,15 @@ pub struct EdgeRef {
     pub edge: usize,
 }
 
-/// One edge of a panel loop: straight, or a quadratic Bezier whose control point is `curvature` in the relative
-/// convention of SPEC B.1.2 (fraction along the chord, fraction to its left).
+/// One edge of a panel loop: straight, or curved by `curvature` in the relative convention of SPEC B.1.2
+/// (fraction along the chord, fraction to its left): a 2021 quadratic, or a GarmentCode cubic or arc.
 #[derive(Debug, Clone)]
 pub struct Edge {
     pub start: usize,
     pub end: usize,
-    pub curvature: Option<Vec2>,
+    pub curvature: Option<Curve>,
+    /// GarmentCode's optional semantic label (`lower_interface`, `right_armhole`, ...), kept as metadata.
+    pub label: Option<String>,
     /// Index of this edge's object in the document as read (edges are reordered by normalisation).
     pub(crate) raw_index: usize,
 }
@@ -37,12 +40,12 @@ impl PartialEq for Edge {
 }
 
 impl Edge {
-    /// Absolute control point of a curved edge given its end points.
-    pub fn control_point(&self, s: Vec2, e: Vec2) -> Option<Vec2> {
-        self.curvature.map(|c| {
-            let d = e - s;
-            s + d * c.x + crate::math::perp(d) * c.y
-        })
+    /// The relative control point of a quadratic edge (the only curvature 2021 parameters change).
+    pub fn quadratic(&self) -> Option<Vec2> {
+        match self.curvature {
+            Some(Curve::Quadratic(c)) => Some(c),
+            _ => None,
+        }
     }
 }
 
@@ -55,11 +58,25 @@ pub struct Panel {
     pub translation: Vec3,
     /// Euler angles in degrees, R = Rz * Ry * Rx.
     pub rotation_deg: Vec3,
+    /// GarmentCode's optional semantic label (`body`, `leg`, `arm`), kept as metadata.
+    pub label: Option<String>,
 }
 
 impl Panel {
     pub fn edge_points(&self, edge: &Edge) -> (Vec2, Vec2) {
         (self.vertices[edge.start], self.vertices[edge.end])
+    }
+
+    /// The edge with index `edge` in absolute panel coordinates.
+    pub fn edge_shape(&self, edge: usize) -> EdgeShape {
+        let e = &self.edges[edge];
+        let (s, t) = self.edge_points(e);
+        EdgeShape::new(s, t, e.curvature.as_ref())
+    }
+
+    /// Signed area enclosed by the true edges (positive = counter-clockwise loop).
+    pub fn area(&self) -> f64 {
+        (0..self.edges.len()).map(|e| self.edge_shape(e).area_term()).sum()
     }
 
     /// Signed area of the loop's chord polygon (positive = counter-clockwise).
@@ -78,9 +95,13 @@ impl Panel {
     }
 }
 
-/// A stitch: two edges sewn together.
+/// A stitch: two edges sewn together, head to tail (the right side of the fabric to the right side), or head to
+/// head with GarmentCode's `"right_wrong"` marker (the right side of one panel to the wrong side of the other).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Stitch(pub [EdgeRef; 2]);
+pub struct Stitch {
+    pub sides: [EdgeRef; 2],
+    pub right_wrong: bool,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ParamKind {
@@ -199,10 +220,22 @@ pub struct Properties {
     pub normalized_edge_loops: bool,
 }
 
+/// Which pattern format a document is in, detected from its content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// The 2021 format (Korosteleva & Lee): bare-list quadratic curvature, two-sided stitches, no labels, the
+    /// SMPL template's frame (origin near the pelvis).
+    Pattern2021,
+    /// GarmentCode / GarmentCodeData (GARMENTCODE.md): a curvature object, a `right_wrong` stitch or a panel or
+    /// edge label; placed for GarmentCode's A-pose bodies with their feet at y = 0.
+    GarmentCode,
+}
+
 /// A template or a sampled design. Cloning is cheap in the parts that sampling changes; the document as read
 /// is shared.
 #[derive(Debug, Clone)]
 pub struct Spec {
+    pub format: Format,
     pub panels: Vec<Panel>,
     pub stitches: Vec<Stitch>,
     /// Canonical panel order (read, or computed on load).
@@ -364,15 +397,27 @@ mod parse {
         let mut stitches = Vec::new();
         for (i, s) in arr(field(pattern, "stitches", "pattern")?, "pattern.stitches")?.iter().enumerate() {
             let path = format!("pattern.stitches[{i}]");
-            let sides = arr(s, &path)?;
-            if sides.len() != 2 {
-                return Err(SpecError::invalid(
-                    &path,
-                    format!("a stitch joins exactly 2 edges, found {}", sides.len()),
-                ));
-            }
+            let entries = arr(s, &path)?;
+            let (sides, right_wrong) = match entries.as_slice() {
+                [a, b] => ([a, b], false),
+                [a, b, marker] => match marker {
+                    Value::String(m) if m == "right_wrong" => ([a, b], true),
+                    _ => {
+                        return Err(SpecError::invalid(
+                            format!("{path}[2]"),
+                            format!("the only stitch marker is \"right_wrong\", found {marker}"),
+                        ))
+                    }
+                },
+                _ => {
+                    return Err(SpecError::invalid(
+                        &path,
+                        format!("a stitch joins exactly 2 edges, found {} entries", entries.len()),
+                    ))
+                }
+            };
             let mut refs = [EdgeRef { panel: PanelId(0), edge: 0 }; 2];
-            for (k, side) in sides.iter().enumerate() {
+            for (k, side) in sides.into_iter().enumerate() {
                 let sp = format!("{path}[{k}]");
                 let m = obj(side, &sp)?;
                 let pp = join(&sp, "panel");
@@ -388,7 +433,7 @@ mod parse {
                 }
                 refs[k] = EdgeRef { panel, edge };
             }
-            stitches.push(Stitch(refs));
+            stitches.push(Stitch { sides: refs, right_wrong });
         }
 
         let mut panel_order = Vec::new();
@@ -421,7 +466,19 @@ mod parse {
         }
         let constraint_order = order(&root, "constraint_order", constraints.iter().map(|c| c.name.as_str()))?;
 
+        let format = if panels.iter().any(|p| p.label.is_some() || p.edges.iter().any(|e| e.label.is_some()))
+            || stitches.iter().any(|s| s.right_wrong)
+            || panels_obj.values().any(|p| {
+                p["edges"]
+                    .as_array()
+                    .is_some_and(|es| es.iter().any(|e| e.get("curvature").is_some_and(Value::is_object)))
+            }) {
+            Format::GarmentCode
+        } else {
+            Format::Pattern2021
+        };
         Ok(Spec {
+            format,
             panels,
             stitches,
             panel_order,
@@ -539,9 +596,10 @@ mod parse {
             }
             let curvature = match em.get("curvature") {
                 None | Some(Value::Null) => None,
-                Some(c) => Some(vec2(c, &join(&p, "curvature"))?),
+                Some(c) => Some(curvature(c, &join(&p, "curvature"))?),
             };
-            edges.push(Edge { start: ids[0], end: ids[1], curvature, raw_index: i });
+            let label = optional_label(em, &p)?;
+            edges.push(Edge { start: ids[0], end: ids[1], curvature, label, raw_index: i });
         }
         for i in 0..edges.len() {
             let next = &edges[(i + 1) % edges.len()];
@@ -557,7 +615,66 @@ mod parse {
         }
         let translation = Vec3::from(numbers::<3>(field(m, "translation", path)?, &join(path, "translation"))?);
         let rotation_deg = Vec3::from(numbers::<3>(field(m, "rotation", path)?, &join(path, "rotation"))?);
-        Ok(Panel { name: name.to_owned(), vertices, edges, translation, rotation_deg })
+        let label = optional_label(m, path)?;
+        Ok(Panel { name: name.to_owned(), vertices, edges, translation, rotation_deg, label })
+    }
+
+    fn optional_label(m: &Map<String, Value>, path: &str) -> R<Option<String>> {
+        match m.get("label") {
+            None | Some(Value::Null) => Ok(None),
+            Some(v) => Ok(Some(string(v, &join(path, "label"))?.to_owned())),
+        }
+    }
+
+    /// A 2021 control point `[u, v]`, or GarmentCode's `{"type": ..., "params": ...}` (GARMENTCODE.md 2.2-2.4).
+    fn curvature(v: &Value, path: &str) -> R<Curve> {
+        let Value::Object(m) = v else {
+            return Ok(Curve::Quadratic(vec2(v, path)?));
+        };
+        let tp = join(path, "type");
+        let pp = join(path, "params");
+        let params = arr(field(m, "params", path)?, &pp)?;
+        let points = |n: usize| -> R<Vec<Vec2>> {
+            if params.len() != n {
+                return Err(SpecError::invalid(&pp, format!("expected {n} control point(s), found {}", params.len())));
+            }
+            params.iter().enumerate().map(|(i, x)| vec2(x, &format!("{pp}[{i}]"))).collect()
+        };
+        match string(field(m, "type", path)?, &tp)? {
+            "quadratic" => Ok(Curve::Quadratic(points(1)?[0])),
+            "cubic" => {
+                let p = points(2)?;
+                Ok(Curve::Cubic([p[0], p[1]]))
+            }
+            "circle" => {
+                if params.len() != 3 {
+                    return Err(SpecError::invalid(
+                        &pp,
+                        format!("expected [radius, large_arc, right], found {} values", params.len()),
+                    ));
+                }
+                let radius = number(&params[0], &format!("{pp}[0]"))?;
+                if !(radius.is_finite() && radius > 0.0) {
+                    return Err(SpecError::invalid(format!("{pp}[0]"), format!("radius {radius}: must be above 0")));
+                }
+                let flag = |i: usize| -> R<bool> {
+                    let at = format!("{pp}[{i}]");
+                    match &params[i] {
+                        Value::Bool(b) => Ok(*b),
+                        x => match number(x, &at)? {
+                            f if f == 0.0 => Ok(false),
+                            f if f == 1.0 => Ok(true),
+                            f => Err(SpecError::invalid(at, format!("expected 0 or 1, found {f}"))),
+                        },
+                    }
+                };
+                Ok(Curve::Circle { radius, large_arc: flag(1)?, right: flag(2)? })
+            }
+            other => Err(SpecError::invalid(
+                tp,
+                format!("unknown curvature type \"{other}\" (expected quadratic, cubic or circle)"),
+            )),
+        }
     }
 
     fn edge_id(v: &Value, path: &str, panel: &Panel) -> R<usize> {
@@ -644,10 +761,13 @@ mod parse {
                 for (k, x) in list.iter().enumerate() {
                     let xp = format!("{lp}[{k}]");
                     let id = edge_id(x, &xp, pan)?;
-                    if pan.edges[id].curvature.is_none() {
+                    if pan.edges[id].quadratic().is_none() {
                         return Err(SpecError::invalid(
                             xp,
-                            format!("curve parameter on edge {id} of panel `{}`, which has no curvature", pan.name),
+                            format!(
+                                "curve parameter on edge {id} of panel `{}`, which has no curvature (or not a quadratic one)",
+                                pan.name
+                            ),
                         ));
                     }
                     ids.push(id);
@@ -781,18 +901,14 @@ mod write {
             .enumerate()
             .map(|(i, st)| {
                 let old = raw_st.and_then(|a| a.get(i)).and_then(Value::as_array);
-                Value::Array(
-                    st.0.iter()
-                        .enumerate()
-                        .map(|(k, r)| {
-                            let mut m =
-                                old.and_then(|a| a.get(k)).and_then(Value::as_object).cloned().unwrap_or_default();
-                            set(&mut m, "panel", Value::from(s.panels[r.panel.0].name.clone()));
-                            set(&mut m, "edge", Value::from(r.edge));
-                            Value::Object(m)
-                        })
-                        .collect(),
-                )
+                let sides = st.sides.iter().enumerate().map(|(k, r)| {
+                    let mut m = old.and_then(|a| a.get(k)).and_then(Value::as_object).cloned().unwrap_or_default();
+                    set(&mut m, "panel", Value::from(s.panels[r.panel.0].name.clone()));
+                    set(&mut m, "edge", Value::from(r.edge));
+                    Value::Object(m)
+                });
+                let marker = st.right_wrong.then(|| Value::from("right_wrong"));
+                Value::Array(sides.chain(marker).collect())
             })
             .collect();
         set(pattern, "stitches", Value::Array(stitches));
@@ -864,15 +980,16 @@ mod write {
                     .cloned()
                     .unwrap_or_default();
                 set(&mut em, "endpoints", Value::Array(vec![Value::from(e.start), Value::from(e.end)]));
-                match e.curvature {
+                match &e.curvature {
                     Some(c) => {
                         let o = em.get("curvature").cloned();
-                        set(&mut em, "curvature", num_array(o.as_ref(), &[c.x, c.y]));
+                        set(&mut em, "curvature", curvature(c, o.as_ref()));
                     }
                     None => {
                         em.remove("curvature");
                     }
                 }
+                label(&mut em, e.label.as_deref());
                 Value::Object(em)
             })
             .collect();
@@ -882,6 +999,40 @@ mod write {
         set(&mut m, "edges", Value::Array(edges));
         set(&mut m, "translation", num_array(t.as_ref(), &p.translation.to_array()));
         set(&mut m, "rotation", num_array(r.as_ref(), &p.rotation_deg.to_array()));
+        label(&mut m, p.label.as_deref());
+        Value::Object(m)
+    }
+
+    fn label(m: &mut Map<String, Value>, label: Option<&str>) {
+        match label {
+            Some(l) => set(m, "label", Value::from(l)),
+            None => {
+                m.remove("label");
+            }
+        }
+    }
+
+    /// A curvature in the form it was read: a 2021 quadratic stays a bare list; GarmentCode's objects stay
+    /// objects (and cubics and arcs are always objects), keeping unknown keys of the old object.
+    fn curvature(c: &Curve, old: Option<&Value>) -> Value {
+        let old_obj = old.and_then(Value::as_object);
+        if let (Curve::Quadratic(q), None) = (c, old_obj) {
+            return num_array(old, &[q.x, q.y]);
+        }
+        let mut m = old_obj.cloned().unwrap_or_default();
+        let same_kind = m.get("type").and_then(Value::as_str) == Some(c.kind());
+        let old_params = if same_kind { m.get("params").and_then(Value::as_array).cloned() } else { None };
+        let point = |i: usize, p: Vec2| num_array(old_params.as_ref().and_then(|a| a.get(i)), &[p.x, p.y]);
+        let params = match *c {
+            Curve::Quadratic(q) => vec![point(0, q)],
+            Curve::Cubic([a, b]) => vec![point(0, a), point(1, b)],
+            Curve::Circle { radius, large_arc, right } => {
+                let old_r = old_params.as_ref().and_then(|a| a.first());
+                vec![num(old_r, radius), Value::from(large_arc as u8), Value::from(right as u8)]
+            }
+        };
+        set(&mut m, "type", Value::from(c.kind()));
+        set(&mut m, "params", Value::Array(params));
         Value::Object(m)
     }
 

@@ -1,5 +1,6 @@
 //! Layout of a pattern drawing in pixel space (SPEC B.6.1, B.6.2), shared by the SVG and PNG writers.
 
+use crate::curve::{Curve, DrawPiece};
 use crate::math::{perp, Vec2};
 use crate::spec::Spec;
 
@@ -30,6 +31,7 @@ pub enum PathCmd {
     Move(Vec2),
     Line(Vec2),
     Quad(Vec2, Vec2),
+    Cubic(Vec2, Vec2, Vec2),
 }
 
 /// Text anchored at its baseline start, as SVG `<text x y>`.
@@ -83,15 +85,29 @@ impl Drawing {
             let offset = Vec2::new(right + MARGIN, MARGIN);
             let px: Vec<Vec2> =
                 p.vertices.iter().map(|v| Vec2::new(v.x - min_x, max_y - v.y) * scale + offset).collect();
+            let to_px = |v: Vec2| Vec2::new(v.x - min_x, max_y - v.y) * scale + offset;
             let mut path = vec![PathCmd::Move(px[p.edges[0].start])];
-            for e in &p.edges {
+            for (ei, e) in p.edges.iter().enumerate() {
                 let (s, t) = (px[e.start], px[e.end]);
+                // Bezier control points from the pixel chord: y is flipped, so the left offset flips sign.
+                let d = t - s;
+                let control = |c: Vec2| s + d * c.x - perp(d) * c.y;
                 match e.curvature {
                     None => path.push(PathCmd::Line(t)),
-                    Some(c) => {
-                        // y is flipped, so the control point's left offset flips sign.
-                        let d = t - s;
-                        path.push(PathCmd::Quad(s + d * c.x - perp(d) * c.y, t));
+                    Some(Curve::Quadratic(c)) => path.push(PathCmd::Quad(control(c), t)),
+                    Some(Curve::Cubic([a, b])) => path.push(PathCmd::Cubic(control(a), control(b), t)),
+                    Some(Curve::Circle { .. }) => {
+                        let pieces = p.edge_shape(ei).drawing_pieces();
+                        let last = pieces.len() - 1;
+                        for (k, piece) in pieces.into_iter().enumerate() {
+                            // The arc ends at the vertex's own pixel position, bit for bit.
+                            let at = |v: Vec2| if k == last { t } else { to_px(v) };
+                            path.push(match piece {
+                                DrawPiece::Line(e) => PathCmd::Line(at(e)),
+                                DrawPiece::Quad(c, e) => PathCmd::Quad(to_px(c), at(e)),
+                                DrawPiece::Cubic(c1, c2, e) => PathCmd::Cubic(to_px(c1), to_px(c2), at(e)),
+                            });
+                        }
                     }
                 }
             }

@@ -30,6 +30,9 @@ impl Drawing {
                     PathCmd::Move(a) => pb.move_to(a.x as f32, a.y as f32),
                     PathCmd::Line(a) => pb.line_to(a.x as f32, a.y as f32),
                     PathCmd::Quad(c, a) => pb.quad_to(c.x as f32, c.y as f32, a.x as f32, a.y as f32),
+                    PathCmd::Cubic(c, e, a) => {
+                        pb.cubic_to(c.x as f32, c.y as f32, e.x as f32, e.y as f32, a.x as f32, a.y as f32)
+                    }
                 }
             }
             pb.close();

@@ -26,6 +26,9 @@ impl Drawing {
                     PathCmd::Move(a) => write!(d, "M {},{} ", f(a.x), f(a.y)),
                     PathCmd::Line(a) => write!(d, "L {},{} ", f(a.x), f(a.y)),
                     PathCmd::Quad(c, a) => write!(d, "Q {},{} {},{} ", f(c.x), f(c.y), f(a.x), f(a.y)),
+                    PathCmd::Cubic(c, e, a) => {
+                        write!(d, "C {},{} {},{} {},{} ", f(c.x), f(c.y), f(e.x), f(e.y), f(a.x), f(a.y))
+                    }
                 }
                 .expect("writing to a String cannot fail");
             }
