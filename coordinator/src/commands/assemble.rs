@@ -13,7 +13,13 @@ use std::path::Path;
 /// Load a spec for a stage command: errors name the file (exit code 2).
 pub fn load_spec(path: &Path) -> Result<(String, gf_pattern::Spec), CommandError> {
     let (spec, _) = gf_pattern::load_spec_file(path)?;
-    Ok((gf_pattern::spec_name_from_path(path), spec))
+    let name = gf_pattern::spec_name_from_path(path);
+    // GarmentCode writes `<name>_specification.json`.
+    let name = match (spec.format, name.strip_suffix("_specification")) {
+        (gf_pattern::Format::GarmentCode, Some(n)) if !n.is_empty() => n.to_owned(),
+        _ => name,
+    };
+    Ok((name, spec))
 }
 
 /// Mesh and place a spec; mesh errors are input errors naming the file.
@@ -33,8 +39,9 @@ pub fn output_dir(dir: &Path) -> Result<(), CommandError> {
 pub fn run(args: &AssembleArgs) -> Result<(), CommandError> {
     let (name, spec) = load_spec(&args.spec)?;
     let opts = AssemblyOptions { resolution_cm: args.resolution, head_to_head_stitches: args.flip_seams.clone() };
-    let g = assemble_spec(&args.spec, &spec, &opts)?;
     let body = body::load(args.body.as_deref())?;
+    body.check_fits(&spec, &args.spec)?;
+    let g = assemble_spec(&args.spec, &spec, &opts)?;
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let inside = g.positions.iter().filter(|p| collider.sdf().contains(**p)).count();

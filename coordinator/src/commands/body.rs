@@ -16,6 +16,8 @@ pub struct Body {
     /// The measurements of a body we built (none for a body read from a file, or our default one): garments,
     /// made around the default body, are placed by them.
     pub measurements: Option<gf_body::BodyMeasurements>,
+    /// Our own body (the default or one we built): T-pose in the 2021 frame, origin near the pelvis.
+    pub ours: bool,
 }
 
 impl Body {
@@ -25,12 +27,27 @@ impl Body {
             positions: m.positions.iter().map(|p| p.as_dvec3()).collect(),
             triangles: m.triangles.clone(),
             measurements: None,
+            ours: false,
         }
     }
 
     /// A body we built from `m`.
     pub fn generated(name: &str, mesh: &gf_body::BodyMesh, m: gf_body::BodyMeasurements) -> Self {
-        Self { measurements: Some(m), ..Self::from_mesh(name.to_owned(), mesh) }
+        Self { measurements: Some(m), ours: true, ..Self::from_mesh(name.to_owned(), mesh) }
+    }
+
+    /// Refuse to dress a GarmentCode spec on our own body: GarmentCode places its panels around its A-pose
+    /// bodies standing at y = 0, a metre away from ours (GARMENTCODE.md 2.7).
+    pub fn check_fits(&self, spec: &gf_pattern::Spec, spec_path: &Path) -> Result<(), CommandError> {
+        if spec.format == gf_pattern::Format::GarmentCode && self.ours {
+            return Err(CommandError::input(format!(
+                "{}: a GarmentCode spec is placed for GarmentCode's A-pose bodies (feet at y = 0), not for {}; \
+                 give the body it was made for, e.g. --body mean_all.obj",
+                spec_path.display(),
+                self.name
+            )));
+        }
+        Ok(())
     }
 
     /// Move each panel of `g` (placed around the default body) as a whole to where its centroid goes on this
@@ -80,7 +97,7 @@ pub fn measurements(a: &BodyMeasurementArgs) -> gf_body::BodyMeasurements {
 /// Load `path` (any OBJ; x100 below 2.2 units tall, x0.1 above 220) or build our default body.
 pub fn load(path: Option<&Path>) -> Result<Body, CommandError> {
     match path {
-        None => Ok(Body::from_mesh("default body".into(), &gf_body::default_body())),
+        None => Ok(Body { ours: true, ..Body::from_mesh("default body".into(), &gf_body::default_body()) }),
         Some(p) => {
             let b = gf_body::load_obj(p).map_err(|e| CommandError::input(e.to_string()))?;
             for w in &b.warnings {

@@ -66,6 +66,7 @@ pub fn drape_file_observed(
     progress: &dyn Fn(),
 ) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
+    body.check_fits(&spec, spec_path)?;
     output_dir(out_dir)?;
     let (cfg, fabric) = cfg.for_garment(seed.unwrap_or_else(|| super::scan::seed_from_name(&name)));
     let cfg = &cfg;

@@ -41,6 +41,13 @@ pub struct TemplateEntry {
     pub count: u64,
     /// `builtin` or the path given.
     pub origin: String,
+    /// A finished design (`{"spec": FILE}` or one file of `{"specs": DIR}`): one garment named after the
+    /// spec, draped as written, with no sampling and no template copy.
+    #[serde(default)]
+    pub fixed: bool,
+    /// The spec is in GarmentCode's format (placed for GarmentCode's bodies).
+    #[serde(default)]
+    pub garmentcode: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -115,7 +122,7 @@ impl RunConfig {
 
     /// The templates, loaded and normalised.
     pub fn load_templates(&self) -> Result<Vec<Template>, CommandError> {
-        self.templates.iter().map(|t| template_from_text(&t.name, &t.file_name, &t.origin, &t.text)).collect()
+        self.templates.iter().map(|t| template_from_text(&t.name, &t.file_name, &t.origin, &t.text, t.fixed)).collect()
     }
 
     /// What must be equal for a resume: everything but where files were read from (a resume may run from
@@ -193,6 +200,19 @@ impl RunConfig {
         let seed = uint(obj, "seed", file)?.unwrap_or(1);
         let templates = parse_templates(obj.get("templates"), file, base)?;
         let body = parse_body(obj.get("body"), file, base)?;
+        if let Some(t) = templates.iter().find(|t| t.garmentcode) {
+            if !matches!(body, BodySpec::Obj { .. }) {
+                return Err(bad(
+                    file,
+                    "$.body",
+                    format!(
+                        "{} is a GarmentCode spec, placed for GarmentCode's A-pose bodies (feet at y = 0), not for \
+                         ours: give {{\"obj\": \"mean_all.obj\"}} (the body it was made for)",
+                        t.origin
+                    ),
+                ));
+            }
+        }
         let stages = parse_stages(obj.get("stages"), file)?;
         let (intersection_test, sample_max_attempts) = parse_sample(obj.get("sample"), file)?;
         let section = |k: &str| -> Result<Value, CommandError> {
@@ -281,10 +301,19 @@ fn number(v: Option<&Value>, path: &str, file: &str) -> Result<Option<f64>, Comm
     }
 }
 
-/// A template from its JSON text: loaded, normalised, restored to its defaults (as `commands::templates`).
-pub fn template_from_text(name: &str, file_name: &str, origin: &str, text: &str) -> Result<Template, CommandError> {
+/// A template from its JSON text: loaded, normalised, restored to its defaults (as `commands::templates`);
+/// a finished design (`fixed`) keeps its values.
+pub fn template_from_text(
+    name: &str,
+    file_name: &str,
+    origin: &str,
+    text: &str,
+    fixed: bool,
+) -> Result<Template, CommandError> {
     let (mut spec, _) = gf_pattern::load_spec_str(text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
-    spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    if !fixed {
+        spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    }
     let svg_scale = gf_pattern::draw::svg_scale(&spec);
     Ok(Template { name: name.to_owned(), file_name: file_name.to_owned(), origin: origin.to_owned(), spec, svg_scale })
 }
@@ -297,11 +326,44 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
         Some(_) => return Err(bad(file, "$.templates", "expected a list")),
     };
     let mut out: Vec<TemplateEntry> = Vec::new();
+    let mut push = |entry: TemplateEntry, at: &str| -> Result<(), CommandError> {
+        check_component(&entry.name).map_err(|e| bad(file, at, format!("template name: {e}")))?;
+        // A garbage template is refused here, before anything starts.
+        let t = template_from_text(&entry.name, &entry.file_name, &entry.origin, &entry.text, entry.fixed)
+            .map_err(|e| bad(file, at, e))?;
+        if out.iter().any(|o| o.name == entry.name) {
+            let what = if entry.fixed { "spec" } else { "template" };
+            return Err(bad(file, at, format!("a second {what} named `{}`", entry.name)));
+        }
+        let garmentcode = t.spec.format == gf_pattern::Format::GarmentCode;
+        out.push(TemplateEntry { garmentcode, ..entry });
+        Ok(())
+    };
     for (i, t) in list.iter().enumerate() {
         let at = format!("$.templates[{i}]");
-        let o = t.as_object().ok_or_else(|| bad(file, &at, "expected {\"path\" or \"builtin\", \"count\"}"))?;
+        let o = t.as_object().ok_or_else(|| {
+            bad(file, &at, "expected {\"path\" or \"builtin\", \"count\"}, {\"spec\": FILE} or {\"specs\": DIR}")
+        })?;
+        if o.contains_key("spec") || o.contains_key("specs") {
+            for (k, path) in fixed_specs(o, &at, file, base)?.into_iter().enumerate() {
+                let text =
+                    std::fs::read_to_string(&path).map_err(|e| bad(file, &at, format!("{}: {e}", path.display())))?;
+                let origin = path.display().to_string();
+                let (spec, _) =
+                    gf_pattern::load_spec_str(&text).map_err(|e| bad(file, &at, format!("{origin}: {e}")))?;
+                let name = gf_pattern::spec_name_from_path(&path);
+                let name = match (spec.format, name.strip_suffix("_specification")) {
+                    (gf_pattern::Format::GarmentCode, Some(n)) if !n.is_empty() => n.to_owned(),
+                    _ => name,
+                };
+                let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let at = if o.contains_key("specs") { format!("{at}.specs ({k}: {origin})") } else { at.clone() };
+                push(TemplateEntry { name, file_name, text, count: 1, origin, fixed: true, garmentcode: false }, &at)?;
+            }
+            continue;
+        }
         if let Some(k) = o.keys().find(|k| !["path", "builtin", "count"].contains(&k.as_str())) {
-            return Err(bad(file, &format!("{at}.{k}"), "unknown key (known: path, builtin, count)"));
+            return Err(bad(file, &format!("{at}.{k}"), "unknown key (known: path, builtin, count; or spec, specs)"));
         }
         let count = match o.get("count") {
             None => DEFAULT_COUNT,
@@ -336,15 +398,47 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
             }
             _ => return Err(bad(file, &at, "expected exactly one of \"path\" (a string) or \"builtin\" (a string)")),
         };
-        check_component(&name).map_err(|e| bad(file, &at, format!("template name: {e}")))?;
-        // A garbage template is refused here, before anything starts.
-        template_from_text(&name, &file_name, &origin, &text).map_err(|e| bad(file, &at, e))?;
-        if out.iter().any(|o| o.name == name) {
-            return Err(bad(file, &at, format!("a second template named `{name}`")));
-        }
-        out.push(TemplateEntry { name, file_name, text, count, origin });
+        push(TemplateEntry { name, file_name, text, count, origin, fixed: false, garmentcode: false }, &at)?;
     }
     Ok(out)
+}
+
+/// The spec files of a `{"spec": FILE}` entry, or of `{"specs": DIR}`: every `*specification.json` in DIR
+/// and in its sub-folders one level down (GarmentCode's and the 2021 layout), sorted by path.
+fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Result<Vec<PathBuf>, CommandError> {
+    if let Some(k) = o.keys().find(|k| !["spec", "specs"].contains(&k.as_str())) {
+        return Err(bad(file, &format!("{at}.{k}"), "unknown key beside spec/specs (a spec is one garment: no count)"));
+    }
+    match (o.get("spec"), o.get("specs")) {
+        (Some(Value::String(p)), None) => Ok(vec![base.join(p)]),
+        (None, Some(Value::String(d))) => {
+            let dir = base.join(d);
+            let list = |d: &Path| -> Result<Vec<PathBuf>, CommandError> {
+                let rd = std::fs::read_dir(d)
+                    .map_err(|e| bad(file, &format!("{at}.specs"), format!("{}: {e}", d.display())))?;
+                Ok(rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
+            };
+            let is_spec = |p: &Path| p.is_file() && p.to_string_lossy().ends_with("specification.json");
+            let mut found = Vec::new();
+            for p in list(&dir)? {
+                if p.is_dir() {
+                    found.extend(list(&p)?.into_iter().filter(|q| is_spec(q)));
+                } else if is_spec(&p) {
+                    found.push(p);
+                }
+            }
+            found.sort();
+            if found.is_empty() {
+                return Err(bad(
+                    file,
+                    &format!("{at}.specs"),
+                    format!("{}: no *specification.json in it", dir.display()),
+                ));
+            }
+            Ok(found)
+        }
+        _ => Err(bad(file, at, "expected exactly one of \"spec\" (a file) or \"specs\" (a folder), a string")),
+    }
 }
 
 fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, CommandError> {

@@ -46,7 +46,9 @@ impl Plan {
         for (ti, t) in c.templates.iter().enumerate() {
             for i in 0..t.count {
                 let seed = sample_seed(c.seed, &t.name, i);
-                garments.push(Garment { name: sample_name(&t.name, seed), template: ti, index: i, seed });
+                // A finished design is one garment under its own name.
+                let name = if t.fixed { t.name.clone() } else { sample_name(&t.name, seed) };
+                garments.push(Garment { name, template: ti, index: i, seed });
             }
         }
         let mut names: Vec<&str> = garments.iter().map(|g| g.name.as_str()).collect();
@@ -95,7 +97,7 @@ impl Plan {
     /// every time), so a resume simply writes them again.
     pub fn write_fixed_files(&self, paths: &FarmPaths) -> Result<(), CommandError> {
         std::fs::create_dir_all(&paths.dataset).map_err(|e| CommandError::io(&paths.dataset, e))?;
-        for t in &self.templates {
+        for (t, _) in self.templates.iter().zip(&self.meta.config.templates).filter(|(_, e)| !e.fixed) {
             let dir = &paths.dataset;
             write_atomic(&dir.join(layout::template_spec(&t.name)), t.spec.to_json_string().as_bytes(), true)?;
             let d = Drawing::new(&t.spec, t.svg_scale, true);
@@ -128,12 +130,18 @@ impl Plan {
         let garment = &self.garments[g];
         let t = &self.templates[garment.template];
         let c = &self.meta.config;
-        let s = sample_design(&t.spec, &t.name, garment.seed, c.test(), c.sample_max_attempts)
-            .map_err(|e| format!("{}: {e}", t.origin))?;
         let mut stats = StageStats::default();
-        let Some(spec) = s.spec else {
-            stats.fails.push("sampling".into());
-            return Ok((Vec::new(), stats));
+        let spec = if c.templates[garment.template].fixed {
+            // A finished design is written as read (a lossless load and save).
+            t.spec.clone()
+        } else {
+            let s = sample_design(&t.spec, &t.name, garment.seed, c.test(), c.sample_max_attempts)
+                .map_err(|e| format!("{}: {e}", t.origin))?;
+            let Some(spec) = s.spec else {
+                stats.fails.push("sampling".into());
+                return Ok((Vec::new(), stats));
+            };
+            spec
         };
         let dir = paths.dataset.join(&garment.name);
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;

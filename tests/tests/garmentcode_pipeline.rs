@@ -1,0 +1,126 @@
+//! GarmentCode specs through the whole pipeline: `drape` refuses our own body for them and drapes them on
+//! GarmentCode's `mean_all`, with panel names as labels; a run config lists finished specs (`{"spec": FILE}`,
+//! `{"specs": DIR}`) and `garmentfarm run` drapes, scans and renders them in the 2021 layout.
+
+use gf_tests::{garmentcode_designs, garmentcode_spec, garmentfarm, read_json, reference};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// A coarse cloth mesh keeps these tests short (cm).
+const RESOLUTION: f64 = 3.0;
+
+fn design(name: &str) -> PathBuf {
+    garmentcode_designs().into_iter().find(|d| d.ends_with(name)).unwrap()
+}
+
+fn mean_all() -> PathBuf {
+    reference().join("garmentcode/bodies/mean_all.obj")
+}
+
+fn panel_names(spec: &Path) -> std::collections::BTreeSet<String> {
+    read_json(spec)["pattern"]["panels"].as_object().unwrap().keys().cloned().collect()
+}
+
+#[test]
+fn drape_takes_garmentcode_bodies_and_never_silently_our_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = garmentcode_spec(&design("gc_003"));
+    let sim = dir.path().join("sim.json");
+    std::fs::write(&sim, json!({"resolution_cm": RESOLUTION}).to_string()).unwrap();
+    let (s, sim_s, out) = (spec.to_str().unwrap(), sim.to_str().unwrap(), dir.path().join("out"));
+    let o = out.to_str().unwrap();
+    assert_ne!(garmentfarm(&["drape", s, "--sim", sim_s, "-o", o]), 0);
+    let own = garmentfarm::commands::body::load(None).unwrap();
+    let cfg = gf_sim::config::SimConfig::default();
+    let err = garmentfarm::commands::drape::drape_file(&spec, &own, &cfg, &[], None, &out).unwrap_err().to_string();
+    assert!(err.contains("GarmentCode") && err.contains("--body") && err.contains("gc_003"), "{err}");
+    assert!(!out.exists(), "nothing is written for a refused drape");
+    assert_eq!(garmentfarm(&["drape", s, "--body", mean_all().to_str().unwrap(), "--sim", sim_s, "-o", o]), 0);
+    let stats = read_json(&out.join("gc_003_sim_stats.json"));
+    assert_eq!(stats["outcome"], "ok", "{stats}");
+    // Labels are the panel names (and `stitch` on welded seam nodes, as in 2021 datasets).
+    let names = panel_names(&spec);
+    let seg = std::fs::read_to_string(out.join("gc_003_sim_segmentation.txt")).unwrap();
+    let obj = std::fs::read_to_string(out.join("gc_003_sim.obj")).unwrap();
+    assert_eq!(seg.lines().count(), obj.lines().filter(|l| l.starts_with("v ")).count());
+    let used: std::collections::BTreeSet<&str> = seg.lines().collect();
+    for l in &used {
+        assert!(names.contains(*l) || *l == "stitch", "label {l} is not a panel name");
+    }
+    assert!(names.iter().all(|n| used.contains(n.as_str())), "{used:?}");
+}
+
+#[test]
+fn a_run_config_lists_garmentcode_specs_and_run_makes_their_datapoints() {
+    let dir = tempfile::tempdir().unwrap();
+    // One design named by file, one found in a folder of designs (GarmentCode's layout: DIR/<name>/).
+    let folder = dir.path().join("designs/gc_001");
+    std::fs::create_dir_all(&folder).unwrap();
+    let second = garmentcode_spec(&design("gc_001"));
+    std::fs::copy(&second, folder.join("gc_001_specification.json")).unwrap();
+    let first = garmentcode_spec(&design("gc_003"));
+    let body = mean_all();
+    let cfg = json!({
+        "seed": 3,
+        "templates": [{"spec": first.to_str().unwrap()}, {"specs": dir.path().join("designs").to_str().unwrap()}],
+        "body": {"obj": body.to_str().unwrap()},
+        "stages": ["sample", "drape", "scan", "render"],
+        "sim": {"resolution_cm": RESOLUTION},
+    });
+    let cfg_file = dir.path().join("gc.json");
+    std::fs::write(&cfg_file, cfg.to_string()).unwrap();
+    let out = dir.path().join("data");
+    assert_eq!(garmentfarm(&["run", cfg_file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 0);
+    let props = read_json(&out.join("dataset_properties.json"));
+    assert_eq!(props["size"], 2, "{props}");
+    for (name, original) in [("gc_003", &first), ("gc_001", &second)] {
+        let dp = out.join(name);
+        // The spec is the design as written, byte for byte in meaning.
+        assert_eq!(read_json(&dp.join("specification.json")), read_json(original), "{name}");
+        for f in [
+            "pattern.svg",
+            "pattern.png",
+            "sim.obj",
+            "sim_segmentation.txt",
+            "sim_stats.json",
+            "scan_imitation.obj",
+            "camera_front.png",
+            "camera_back.png",
+        ] {
+            assert!(dp.join(format!("{name}_{f}")).is_file(), "{name}: no {f}");
+        }
+        let seg = std::fs::read_to_string(dp.join(format!("{name}_sim_segmentation.txt"))).unwrap();
+        let names = panel_names(original);
+        assert!(seg.lines().all(|l| names.contains(l) || l == "stitch"), "{name}: labels");
+    }
+    // No template copies for finished designs.
+    let roots: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!roots.iter().any(|n| n.contains("_template_")), "{roots:?}");
+}
+
+#[test]
+fn garmentcode_specs_with_our_body_or_bad_entries_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = garmentcode_spec(&design("gc_003"));
+    let s = spec.to_str().unwrap();
+    let cases: Vec<(Value, &str)> = vec![
+        (json!({"templates": [{"spec": s}]}), "$.body"),
+        (json!({"templates": [{"spec": s}], "body": {"sample": {"sex": ["female"]}}}), "$.body"),
+        (json!({"templates": [{"spec": s, "count": 3}], "body": {"obj": mean_all()}}), "$.templates[0].count"),
+        (
+            json!({"templates": [{"specs": dir.path().join("none")}], "body": {"obj": mean_all()}}),
+            "$.templates[0].specs",
+        ),
+        (json!({"templates": [{"spec": s}, {"spec": s}], "body": {"obj": mean_all()}}), "a second spec named `gc_003`"),
+    ];
+    for (cfg, want) in cases {
+        let f = dir.path().join("c.json");
+        std::fs::write(&f, cfg.to_string()).unwrap();
+        let err = garmentfarm::farm::config::RunConfig::from_file(&f).unwrap_err().to_string();
+        assert!(err.contains(want) && err.contains("c.json"), "{cfg}: {err}");
+    }
+}
