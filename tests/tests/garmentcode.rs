@@ -5,7 +5,7 @@ use gf_mesh::garment::{assemble, AssemblyOptions};
 use gf_pattern::math::Vec2;
 use gf_pattern::{load_spec_file, Format};
 use gf_tests::{garmentcode_designs, garmentcode_spec, read_json};
-use serde_json::Value;
+use serde_json::{json, Value};
 
 fn vec2(v: &Value) -> Vec2 {
     Vec2::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap())
@@ -101,68 +101,33 @@ fn bad_garmentcode_input_names_the_json_path() {
     let path = garmentcode_spec(&garmentcode_designs()[0]);
     let doc = read_json(&path);
     let first = doc["pattern"]["panels"].as_object().unwrap().keys().next().unwrap().clone();
-    let cases: Vec<(Box<dyn Fn(&mut Value)>, String, &str)> = vec![
+    let curvature = format!("/pattern/panels/{first}/edges/0/curvature");
+    let at = format!("pattern.panels.{first}.edges[0].curvature");
+    // (JSON pointer to replace, new value, path named in the error, words of the message)
+    let cases = [
+        ("/pattern/stitches/0/2".to_owned(), json!("wrong_right"), "pattern.stitches[0][2]".to_owned(), "right_wrong"),
+        (curvature.clone(), json!({"type": "spline", "params": []}), format!("{at}.type"), "unknown curvature type"),
         (
-            Box::new(|d: &mut Value| d["pattern"]["stitches"][0].as_array_mut().unwrap().push("wrong_right".into())),
-            "pattern.stitches[0][2]".into(),
-            "right_wrong",
+            curvature.clone(),
+            json!({"type": "cubic", "params": [[0.1, 0.2]]}),
+            format!("{at}.params"),
+            "expected 2 control",
         ),
-        (
-            Box::new({
-                let f = first.clone();
-                move |d: &mut Value| {
-                    d["pattern"]["panels"][&f]["edges"][0]["curvature"] =
-                        serde_json::json!({"type": "spline", "params": []})
-                }
-            }),
-            format!("pattern.panels.{first}.edges[0].curvature.type"),
-            "unknown curvature type",
-        ),
-        (
-            Box::new({
-                let f = first.clone();
-                move |d: &mut Value| {
-                    d["pattern"]["panels"][&f]["edges"][0]["curvature"] =
-                        serde_json::json!({"type": "cubic", "params": [[0.1, 0.2]]})
-                }
-            }),
-            format!("pattern.panels.{first}.edges[0].curvature.params"),
-            "expected 2 control point",
-        ),
-        (
-            Box::new({
-                let f = first.clone();
-                move |d: &mut Value| {
-                    d["pattern"]["panels"][&f]["edges"][0]["curvature"] =
-                        serde_json::json!({"type": "circle", "params": [-3, 0, 1]})
-                }
-            }),
-            format!("pattern.panels.{first}.edges[0].curvature.params[0]"),
-            "radius",
-        ),
-        (
-            Box::new({
-                let f = first.clone();
-                move |d: &mut Value| {
-                    d["pattern"]["panels"][&f]["edges"][0]["curvature"] =
-                        serde_json::json!({"type": "circle", "params": [3, 2, 1]})
-                }
-            }),
-            format!("pattern.panels.{first}.edges[0].curvature.params[1]"),
-            "0 or 1",
-        ),
-        (
-            Box::new({
-                let f = first.clone();
-                move |d: &mut Value| d["pattern"]["panels"][&f]["label"] = 3.into()
-            }),
-            format!("pattern.panels.{first}.label"),
-            "expected a string",
-        ),
+        (curvature.clone(), json!({"type": "circle", "params": [-3, 0, 1]}), format!("{at}.params[0]"), "radius"),
+        (curvature.clone(), json!({"type": "circle", "params": [3, 2, 1]}), format!("{at}.params[1]"), "0 or 1"),
+        (curvature, json!({"params": [[0.5, 0.1]]}), at.clone(), "type"),
+        (format!("/pattern/panels/{first}/label"), json!(3), format!("pattern.panels.{first}.label"), "a string"),
     ];
-    for (mutate, at, what) in cases {
+    for (pointer, value, at, what) in cases {
         let mut d = doc.clone();
-        mutate(&mut d);
+        let (parent, key) = pointer.rsplit_once('/').unwrap();
+        match d.pointer_mut(parent).unwrap() {
+            Value::Array(a) => a.push(value),
+            Value::Object(m) => {
+                m.insert(key.to_owned(), value);
+            }
+            _ => unreachable!(),
+        }
         let e = gf_pattern::load_spec_str(&d.to_string()).unwrap_err().to_string();
         assert!(e.contains(&at) && e.contains(what), "{at}: {e}");
     }

@@ -662,8 +662,8 @@ mod parse {
                     match &params[i] {
                         Value::Bool(b) => Ok(*b),
                         x => match number(x, &at)? {
-                            f if f == 0.0 => Ok(false),
-                            f if f == 1.0 => Ok(true),
+                            0.0 => Ok(false),
+                            1.0 => Ok(true),
                             f => Err(SpecError::invalid(at, format!("expected 0 or 1, found {f}"))),
                         },
                     }
