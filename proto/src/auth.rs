@@ -15,6 +15,14 @@ pub enum Identity {
 }
 
 impl Identity {
+    /// The one worker this identity may act as (none for the shared token).
+    pub fn worker(&self) -> Option<&str> {
+        match self {
+            Identity::Shared => None,
+            Identity::Worker(w) => Some(w),
+        }
+    }
+
     /// Check that a request naming `worker` may be made with this identity.
     pub fn allows(&self, worker: &str) -> Result<(), Error> {
         match self {

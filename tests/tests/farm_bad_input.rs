@@ -21,6 +21,7 @@ use tonic::Code;
 
 const TOKEN: &str = "shared-token-0123456789";
 const W9_TOKEN: &str = "worker-nine-token-0123456789";
+const W8_TOKEN: &str = "worker-eight-token-0123456789";
 
 struct Served {
     rt: tokio::runtime::Runtime,
@@ -32,10 +33,15 @@ struct Served {
 
 impl Served {
     fn start(tls: Option<(PathBuf, PathBuf)>) -> Served {
+        Self::start_with(tls, 1.0)
+    }
+
+    /// A coordinator whose leases lapse after `lease_seconds` without a heartbeat.
+    fn start_with(tls: Option<(PathBuf, PathBuf)>, lease_seconds: f64) -> Served {
         let dir = tempfile::tempdir().unwrap();
         let c = RunConfig::from_value(
             &json!({"seed": 5, "templates": [{"builtin": "tee_basic", "count": 2}], "stages": ["sample", "drape"],
-                    "lease_seconds": 1, "max_attempts": 50, "backoff_seconds": {"base": 0.01, "max": 0.01}}),
+                    "lease_seconds": lease_seconds, "max_attempts": 50, "backoff_seconds": {"base": 0.01, "max": 0.01}}),
             "test",
             Path::new("."),
         )
@@ -44,7 +50,7 @@ impl Served {
         let farm = garmentfarm::farm::run::open_farm(&paths, Some(c), &[]).unwrap();
         let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
         let mut tokens = TokenSet::new(Some(TOKEN.into())).unwrap();
-        tokens.add_worker_tokens(&format!("w9 {W9_TOKEN}\n")).unwrap();
+        tokens.add_worker_tokens(&format!("w9 {W9_TOKEN}\nw8 {W8_TOKEN}\n")).unwrap();
         let mut o = ServeOptions::new("127.0.0.1:0".parse().unwrap(), tokens);
         o.max_artifact_bytes = 10 << 20;
         let https = tls.is_some();
@@ -153,6 +159,58 @@ fn a_per_worker_token_acts_only_as_its_worker() {
     assert_eq!(s.leased(), 0);
     let t = lease(&s, &mut c, "w9");
     assert_eq!(t.task.unwrap().attempt, 1);
+}
+
+#[test]
+fn a_lease_belongs_to_its_worker_and_every_call_from_another_is_denied_and_changes_nothing() {
+    // A long lease: nothing here may lapse on a loaded machine.
+    let s = Served::start_with(None, 600.0);
+    let (mut owner, mut other, mut shared) =
+        (s.client(Some(W9_TOKEN)), s.client(Some(W8_TOKEN)), s.client(Some(TOKEN)));
+    let t = lease(&s, &mut owner, "w9").task.unwrap();
+    let name = format!("{}_sim.obj", t.garment);
+    let staged = s.staged_files();
+    // w8, with its own valid token, names w9's task and attempt in every call; the shared token naming
+    // another worker is denied the same way.
+    for (c, worker) in [(&mut other, "w8"), (&mut shared, "w7")] {
+        let hb = pb::HeartbeatRequest { task: Some(t.clone()), worker_id: worker.into() };
+        assert_eq!(code(s.rt.block_on(c.heartbeat(hb))), Code::PermissionDenied, "heartbeat as {worker}");
+        let done = pb::CompleteRequest {
+            task: Some(t.clone()),
+            worker_id: worker.into(),
+            artifacts: vec![],
+            stats_json: "{}".into(),
+        };
+        assert_eq!(code(s.rt.block_on(c.complete(done))), Code::PermissionDenied, "complete as {worker}");
+        let fail = pb::FailRequest {
+            task: Some(t.clone()),
+            worker_id: worker.into(),
+            class: pb::FailureClass::Permanent as i32,
+            message: "not mine".into(),
+        };
+        assert_eq!(code(s.rt.block_on(c.fail(fail))), Code::PermissionDenied, "fail as {worker}");
+    }
+    // Uploads and downloads name no worker: the per-worker token decides.
+    assert_eq!(code(upload(&s, &mut other, &t, &name, 3, vec![b"bad".to_vec()])), Code::PermissionDenied);
+    let fetch = pb::FetchRequest { task: Some(t.clone()), name: "specification.json".into() };
+    assert_eq!(code(s.rt.block_on(other.fetch(fetch.clone()))), Code::PermissionDenied);
+    // Nothing changed: the lease is still w9's, nothing was staged, and w9 carries on and delivers.
+    assert_eq!(s.leased(), 1);
+    assert_eq!(s.staged_files(), staged);
+    let hb = pb::HeartbeatRequest { task: Some(t.clone()), worker_id: "w9".into() };
+    s.rt.block_on(owner.heartbeat(hb)).unwrap();
+    let mut stream = s.rt.block_on(owner.fetch(fetch)).unwrap().into_inner();
+    let first = s.rt.block_on(stream.message()).unwrap().expect("the spec");
+    assert!(!first.data.is_empty());
+    let up = upload(&s, &mut owner, &t, &name, 3, vec![b"new".to_vec()]).unwrap().artifact.unwrap();
+    let done = pb::CompleteRequest {
+        task: Some(t.clone()),
+        worker_id: "w9".into(),
+        artifacts: vec![up],
+        stats_json: "{}".into(),
+    };
+    assert!(!s.rt.block_on(owner.complete(done)).unwrap().into_inner().duplicate);
+    assert_eq!(std::fs::read(s.dataset().join(&t.garment).join(&name)).unwrap(), b"new");
 }
 
 #[test]

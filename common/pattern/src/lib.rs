@@ -47,6 +47,16 @@ pub fn load_spec_file(path: &Path) -> Result<(Spec, NormaliseReport), FileError>
     load_spec_str(&text).map_err(|source| FileError::Spec { path: path.to_owned(), source })
 }
 
+/// Name of a loaded spec from its path: [`spec_name_from_path`], and GarmentCode's `<name>_specification.json`
+/// is `<name>`.
+pub fn spec_name(path: &Path, spec: &Spec) -> String {
+    let name = spec_name_from_path(path);
+    match (spec.format, name.strip_suffix("_specification")) {
+        (Format::GarmentCode, Some(n)) if !n.is_empty() => n.to_owned(),
+        _ => name,
+    }
+}
+
 /// Name of a spec from its path (SPEC B.8): the file stem, or the parent folder for the stems
 /// `specification`, `template` and `prediction`.
 pub fn spec_name_from_path(path: &Path) -> String {

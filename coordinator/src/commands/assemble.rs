@@ -13,13 +13,7 @@ use std::path::Path;
 /// Load a spec for a stage command: errors name the file (exit code 2).
 pub fn load_spec(path: &Path) -> Result<(String, gf_pattern::Spec), CommandError> {
     let (spec, _) = gf_pattern::load_spec_file(path)?;
-    let name = gf_pattern::spec_name_from_path(path);
-    // GarmentCode writes `<name>_specification.json`.
-    let name = match (spec.format, name.strip_suffix("_specification")) {
-        (gf_pattern::Format::GarmentCode, Some(n)) if !n.is_empty() => n.to_owned(),
-        _ => name,
-    };
-    Ok((name, spec))
+    Ok((gf_pattern::spec_name(path, &spec), spec))
 }
 
 /// Mesh and place a spec; mesh errors are input errors naming the file.

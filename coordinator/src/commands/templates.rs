@@ -31,9 +31,11 @@ fn from_text(name: String, file_name: String, origin: String, text: &str) -> Res
 /// Load a template file (errors name the file and the JSON path; exit code 2).
 pub fn load_file(path: &Path) -> Result<Template, CommandError> {
     let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
-    let name = gf_pattern::spec_name_from_path(path);
+    let origin = path.display().to_string();
+    let (spec, _) = gf_pattern::load_spec_str(&text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    let name = gf_pattern::spec_name(path, &spec);
     let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| name.clone());
-    from_text(name, file_name, path.display().to_string(), &text)
+    from_text(name, file_name, origin, &text)
 }
 
 /// All built-in templates, in file-name order.

@@ -351,11 +351,7 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
                 let origin = path.display().to_string();
                 let (spec, _) =
                     gf_pattern::load_spec_str(&text).map_err(|e| bad(file, &at, format!("{origin}: {e}")))?;
-                let name = gf_pattern::spec_name_from_path(&path);
-                let name = match (spec.format, name.strip_suffix("_specification")) {
-                    (gf_pattern::Format::GarmentCode, Some(n)) if !n.is_empty() => n.to_owned(),
-                    _ => name,
-                };
+                let name = gf_pattern::spec_name(&path, &spec);
                 let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 let at = if o.contains_key("specs") { format!("{at}.specs ({k}: {origin})") } else { at.clone() };
                 push(TemplateEntry { name, file_name, text, count: 1, origin, fixed: true, garmentcode: false }, &at)?;

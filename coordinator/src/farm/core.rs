@@ -233,22 +233,29 @@ impl Farm {
         let (r, ticket) = {
             let mut st = self.lock();
             Self::seen(&mut st, worker);
-            let r = st.heartbeat(at, Instant::now()).map(|_| st.policy.lease.as_millis() as u32);
+            let r = st.heartbeat(at, worker, Instant::now()).map(|_| st.policy.lease.as_millis() as u32);
             (r, self.commit.last())
         };
         self.commit.wait(ticket).await.map_err(storage)?;
         r
     }
 
-    /// Whether `at` holds its lease now (for uploads and downloads).
-    pub fn check_current(&self, at: &AttemptRef) -> Result<(), Error> {
-        self.lock().current(at).map(|_| ())
+    /// Whether `at` holds its lease now, leased to `worker` when one is named (for uploads and downloads:
+    /// the worker of a per-worker token).
+    pub fn check_current(&self, at: &AttemptRef, worker: Option<&str>) -> Result<(), Error> {
+        self.lock().owned(at, worker).map(|_| ())
     }
 
-    /// The local path of input `name` of the attempt `at`, if it is one of its inputs.
-    pub fn input_path(&self, at: &AttemptRef, name: &ArtifactName) -> Result<std::path::PathBuf, Error> {
+    /// The local path of input `name` of the attempt `at` (leased to `worker` when one is named), if it is one
+    /// of its inputs.
+    pub fn input_path(
+        &self,
+        at: &AttemptRef,
+        name: &ArtifactName,
+        worker: Option<&str>,
+    ) -> Result<std::path::PathBuf, Error> {
         let st = self.lock();
-        let i = st.current(at)?;
+        let i = st.owned(at, worker)?;
         let task = self.leased_task(&st, i, at.attempt.0);
         if !task.inputs.iter().any(|a| a.name == *name) {
             return Err(Error::NotFound(format!("task {}: no input `{name}`", at.task)));
@@ -261,7 +268,7 @@ impl Farm {
         let begin = {
             let mut st = self.lock();
             Self::seen(&mut st, &c.worker);
-            st.begin_complete(&c.at)
+            st.begin_complete(&c.at, &c.worker)
         };
         match begin {
             Err(e) => {

@@ -82,7 +82,7 @@ impl pb::farm_server::Farm for FarmService {
         &self,
         request: Request<Streaming<pb::UploadChunk>>,
     ) -> Result<Response<pb::UploadResponse>, Status> {
-        identity(&request)?;
+        let id = identity(&request)?;
         let mut stream = request.into_inner();
         let first = stream.message().await?.ok_or_else(|| Error::InvalidArgument("empty upload".into()))?;
         let header = match first.part {
@@ -91,7 +91,7 @@ impl pb::farm_server::Farm for FarmService {
         };
         let span = task_span("upload", &header.at, "");
         async {
-            self.farm.check_current(&header.at)?;
+            self.farm.check_current(&header.at, id.worker())?;
             let mut file =
                 StagedFile::create(&self.farm.paths, &header.at, &header.name, header.size, self.max_artifact_bytes)?;
             loop {
@@ -125,9 +125,9 @@ impl pb::farm_server::Farm for FarmService {
     type FetchStream = FetchStream;
 
     async fn fetch(&self, request: Request<pb::FetchRequest>) -> Result<Response<FetchStream>, Status> {
-        identity(&request)?;
+        let id = identity(&request)?;
         let (at, name): (AttemptRef, ArtifactName) = request.into_inner().try_into()?;
-        let path = self.farm.input_path(&at, &name)?;
+        let path = self.farm.input_path(&at, &name, id.worker())?;
         let bytes = tokio::fs::read(&path).await.map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
         let chunks: Vec<Result<pb::FetchChunk, Status>> = if bytes.is_empty() {
             vec![Ok(pb::FetchChunk { data: Vec::new() })]

@@ -237,17 +237,30 @@ impl State {
         }
     }
 
-    pub fn heartbeat(&mut self, at: &AttemptRef, now: Instant) -> Result<(), Error> {
+    /// [`Self::current`] for a caller acting as `worker` (none: the shared token, which may act as any
+    /// worker): a lease belongs to the worker that took it, and any other gets PermissionDenied.
+    pub fn owned(&self, at: &AttemptRef, worker: Option<&str>) -> Result<usize, Error> {
         let i = self.current(at)?;
+        match (&self.tasks[i].rec.state, worker) {
+            (TaskState::Leased { worker: holder, .. }, Some(w)) if holder != w => Err(Error::PermissionDenied(
+                format!("task {}: attempt {} is leased to another worker, not to `{w}`", at.task, at.attempt.0),
+            )),
+            _ => Ok(i),
+        }
+    }
+
+    pub fn heartbeat(&mut self, at: &AttemptRef, worker: &str, now: Instant) -> Result<(), Error> {
+        let i = self.owned(at, Some(worker))?;
         self.tasks[i].deadline = Some(now + self.policy.lease);
         Ok(())
     }
 
-    pub fn begin_complete(&mut self, at: &AttemptRef) -> Result<Begin, Error> {
+    pub fn begin_complete(&mut self, at: &AttemptRef, worker: &str) -> Result<Begin, Error> {
         let i = self.find(&at.task)?;
         match &self.tasks[i].rec.state {
             TaskState::Done { attempt, .. } if *attempt == at.attempt.0 => Ok(Begin::Duplicate),
             TaskState::Leased { attempt, .. } if *attempt == at.attempt.0 => {
+                self.owned(at, Some(worker))?;
                 if self.tasks[i].completing {
                     return Err(Error::Busy(format!("task {}: attempt {attempt} is being completed", at.task)));
                 }
@@ -349,7 +362,7 @@ impl State {
     }
 
     pub fn fail(&mut self, r: &FailReport, now: Instant, writes: &mut Vec<Write>) -> Result<bool, Error> {
-        let i = self.current(&r.at)?;
+        let i = self.owned(&r.at, Some(&r.worker))?;
         if self.tasks[i].completing {
             return Err(Error::Busy(format!("task {}: attempt {} is being completed", r.at.task, r.at.attempt)));
         }
