@@ -148,3 +148,45 @@ fn sample_never_overwrites_a_folder_with_data() {
     assert_eq!(std::fs::read_dir(&data).unwrap().count(), 1);
     assert!(Path::new(&data).is_dir());
 }
+
+/// Drape `spec` (written to a file) on the default body; returns the error of the library call.
+fn drape_error(spec: &Value, dir: &Path) -> String {
+    let file = dir.join("spec.json");
+    std::fs::write(&file, spec.to_string()).unwrap();
+    let body = garmentfarm::commands::body::load(None).unwrap();
+    let cfg = gf_sim::config::SimConfig::default();
+    let out = dir.join("out");
+    let e = garmentfarm::commands::drape::drape_file(&file, &body, &cfg, &[], None, &out).unwrap_err().to_string();
+    assert!(!out.join("spec_sim.obj").exists(), "no mesh is written");
+    e
+}
+
+#[test]
+fn a_spec_in_the_wrong_units_is_refused_before_meshing_naming_the_panel() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut tee = gf_tests::read_json(&reference().join("templates/tee.json"));
+    let sleeve = tee["pattern"]["panels"].as_object().unwrap().keys().find(|k| k.contains("sleeve")).unwrap().clone();
+    for v in tee["pattern"]["panels"][&sleeve]["vertices"].as_array_mut().unwrap() {
+        for c in v.as_array_mut().unwrap() {
+            *c = json!(c.as_f64().unwrap() * 1e5);
+        }
+    }
+    let t = std::time::Instant::now();
+    let e = drape_error(&tee, dir.path());
+    assert!(e.contains(&format!("panel `{sleeve}`")) && e.contains("budget") && e.contains(" cm"), "{e}");
+    // Refused from the spec alone: no meshing happened (generous bound for a loaded machine).
+    assert!(t.elapsed().as_secs() < 60, "took {:?}", t.elapsed());
+    // The budget is a setting (`sim.max_nodes`), checked like every other one.
+    assert_eq!(gf_sim::config::SimConfig::default().max_nodes, gf_mesh::DEFAULT_MAX_NODES);
+    let e = gf_sim::config::SimConfig::from_json(json!({"max_nodes": 0})).unwrap_err().to_string();
+    assert!(e.contains("max_nodes"), "{e}");
+    let tight = gf_sim::config::SimConfig::from_json(json!({"max_nodes": 500})).unwrap();
+    let tee = gf_tests::read_json(&reference().join("templates/tee.json"));
+    let file = dir.path().join("tee.json");
+    std::fs::write(&file, tee.to_string()).unwrap();
+    let body = garmentfarm::commands::body::load(None).unwrap();
+    let e = garmentfarm::commands::drape::drape_file(&file, &body, &tight, &[], None, &dir.path().join("t"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("budget of 500") && e.contains("panel `"), "{e}");
+}

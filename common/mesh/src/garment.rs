@@ -21,12 +21,53 @@ pub struct AssemblyOptions {
     /// Stitches (indices into `pattern.stitches`) to pair head-to-head (start of A with start of B) instead of
     /// the default head-to-tail, for templates whose two seam edges run the same way.
     pub head_to_head_stitches: Vec<usize>,
+    /// Largest mesh accepted (vertices, estimated before meshing): a spec in the wrong units would otherwise
+    /// mesh for hours.
+    pub max_nodes: usize,
 }
+
+/// Default node budget of a garment mesh: about 15 times a reference dress at the default resolution.
+pub const DEFAULT_MAX_NODES: usize = 100_000;
 
 impl Default for AssemblyOptions {
     fn default() -> Self {
-        Self { resolution_cm: DEFAULT_RESOLUTION_CM, head_to_head_stitches: Vec::new() }
+        Self { resolution_cm: DEFAULT_RESOLUTION_CM, head_to_head_stitches: Vec::new(), max_nodes: DEFAULT_MAX_NODES }
     }
+}
+
+/// Refuse a spec whose mesh would exceed the node budget, before any meshing: the estimate per panel is the
+/// larger of its boundary vertices and its area over the area per vertex of an equilateral mesh.
+fn check_node_budget(spec: &Spec, counts: &[Vec<usize>], opts: &AssemblyOptions) -> Result<(), MeshError> {
+    let h = opts.resolution_cm;
+    let per_panel: Vec<usize> = spec
+        .panels
+        .iter()
+        .zip(counts)
+        .map(|(p, c)| {
+            let interior = p.area().abs() / (3f64.sqrt() / 2.0 * h * h);
+            c.iter().sum::<usize>().max(interior.min(1e15) as usize)
+        })
+        .collect();
+    let total: usize = per_panel.iter().sum();
+    if total <= opts.max_nodes {
+        return Ok(());
+    }
+    let (pi, &n) = per_panel.iter().enumerate().max_by_key(|(_, n)| **n).expect("a spec has panels");
+    let p = &spec.panels[pi];
+    let (lo, hi) = p
+        .vertices
+        .iter()
+        .fold((Vec2::splat(f64::INFINITY), Vec2::splat(f64::NEG_INFINITY)), |(a, b), v| (a.min(*v), b.max(*v)));
+    Err(MeshError::Panel {
+        panel: p.name.clone(),
+        message: format!(
+            "the garment would mesh into about {total} vertices at {h} cm, above the budget of {} \
+             (this panel is {:.1} x {:.1} cm, about {n} vertices): check the spec's units",
+            opts.max_nodes,
+            hi.x - lo.x,
+            hi.y - lo.y
+        ),
+    })
 }
 
 /// The part of the garment's arrays that belongs to one panel.
@@ -95,6 +136,7 @@ pub fn assemble(spec: &Spec, opts: &AssemblyOptions) -> Result<Garment, MeshErro
         return Err(MeshError::Option(format!("stitch {s} does not exist (the spec has {})", spec.stitches.len())));
     }
     let counts = segment_counts(spec, opts.resolution_cm);
+    check_node_budget(spec, &counts, opts)?;
     let mut g = Garment {
         panels: Vec::new(),
         uv: Vec::new(),

@@ -17,7 +17,7 @@ pub mod panel_mesh;
 pub mod quality;
 pub mod weld;
 
-pub use garment::{assemble, AssemblyOptions, Garment, PanelMesh, Seam, DEFAULT_RESOLUTION_CM};
+pub use garment::{assemble, AssemblyOptions, Garment, PanelMesh, Seam, DEFAULT_MAX_NODES, DEFAULT_RESOLUTION_CM};
 pub use weld::WeldMap;
 
 /// Why a spec cannot be meshed.

@@ -159,6 +159,9 @@ pub struct SimConfig {
     pub min_steps: usize,
     /// Wall-clock budget for the whole drape (s).
     pub max_wall_seconds: f64,
+    /// Largest cloth mesh (vertices, estimated from the spec before meshing); a bigger spec is refused with
+    /// the panel that makes it big.
+    pub max_nodes: usize,
     /// Static rule: the cloth is at rest when at most `non_static_fraction` of nodes move faster than
     /// `static_speed` (cm/s) for `static_steps` consecutive steps. The speed is GarmentCode's (0.03 cm per
     /// 1/60 s frame); the fraction is 5 % rather than its 1.5 % because nodes at the edge of body contact
@@ -212,6 +215,7 @@ impl Default for SimConfig {
             max_steps: 600,
             min_steps: 20,
             max_wall_seconds: 120.0,
+            max_nodes: gf_mesh::DEFAULT_MAX_NODES,
             static_speed: 1.8,
             non_static_fraction: 0.05,
             static_steps: 10,
@@ -342,6 +346,9 @@ impl SimConfig {
             ("sewing_max_pull", self.sewing_max_pull),
             ("sewing_softening", self.sewing_softening),
         ];
+        if self.max_nodes == 0 {
+            return Err(ConfigError::Invalid { field: "max_nodes".into(), message: "must be at least 1".into() });
+        }
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ConfigError::Invalid {

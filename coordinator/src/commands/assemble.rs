@@ -32,7 +32,11 @@ pub fn output_dir(dir: &Path) -> Result<(), CommandError> {
 
 pub fn run(args: &AssembleArgs) -> Result<(), CommandError> {
     let (name, spec) = load_spec(&args.spec)?;
-    let opts = AssemblyOptions { resolution_cm: args.resolution, head_to_head_stitches: args.flip_seams.clone() };
+    let opts = AssemblyOptions {
+        resolution_cm: args.resolution,
+        head_to_head_stitches: args.flip_seams.clone(),
+        ..Default::default()
+    };
     let body = body::load(args.body.as_deref())?;
     body.check_fits(&spec, &args.spec)?;
     let g = assemble_spec(&args.spec, &spec, &opts)?;

@@ -104,7 +104,11 @@ pub fn drape_file_observed(
             "panel": spec.panel(p).name});
         return finish(vec![f], stats, 0, 0, 0);
     }
-    let opts = AssemblyOptions { resolution_cm: cfg.resolution_cm, head_to_head_stitches: flip_seams.to_vec() };
+    let opts = AssemblyOptions {
+        resolution_cm: cfg.resolution_cm,
+        head_to_head_stitches: flip_seams.to_vec(),
+        max_nodes: cfg.max_nodes,
+    };
     let mut g = assemble_spec(spec_path, &spec, &opts)?;
     body.place(&mut g);
     let collider = MeshCollider::new(&body.positions, &body.triangles)
@@ -123,8 +127,15 @@ pub fn drape_file_observed(
             "drape step"
         );
     };
-    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe)
-        .map_err(|e| CommandError::input(format!("{}: {e}", spec_path.display())))?;
+    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| {
+        let gf_sim::model::ModelError::DegenerateTriangle(t) = e;
+        let panel = g.panels.iter().find(|p| (p.first_triangle..p.first_triangle + p.triangle_count).contains(&t));
+        let panel = panel.map_or("?", |p| p.name.as_str());
+        CommandError::input(format!(
+            "{}: panel `{panel}`: {e} (a sliver: check the panel's vertices)",
+            spec_path.display()
+        ))
+    })?;
     let body_edges = gf_geom::unique_edges(&body.triangles);
     let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
     let normals = vertex_normals(&g, &d.weld, &d.positions);
