@@ -146,3 +146,19 @@ fn a_bad_sim_config_is_rejected_before_anything_runs() {
     assert_eq!(cfg.thresholds.self_hits, 30);
     assert!((cfg.non_static_fraction - 0.025).abs() < 1e-12);
 }
+
+#[test]
+fn a_drape_past_its_wall_time_budget_ends_with_the_timeout_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.json");
+    std::fs::write(&sim, r#"{"resolution_cm": 3.0, "max_wall_seconds": 0.001}"#).unwrap();
+    let spec = reference().join("templates/skirt_2_panels.json");
+    let stats = drape(&spec, &dir.path().join("out"), "1", &sim);
+    assert_eq!(stats["outcome"], "failed", "{stats}");
+    let fails: Vec<&str> = stats["fails"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    assert!(fails.contains(&"timeout"), "{fails:?}");
+    assert!(!fails.contains(&"static_equilibrium"), "a cut-short drape is not judged static or not: {fails:?}");
+    let f = stats["failures"].as_array().unwrap().iter().find(|f| f["reason"] == "timeout").unwrap();
+    assert_eq!(f["measure"], "wall_seconds");
+    assert!(f["value"].as_f64().unwrap() > 0.001);
+}

@@ -57,7 +57,10 @@ pub fn check(
         fail("non_finite", "non_finite_positions", 1.0, 0.0);
         return (m, fails);
     }
-    if !d.log.reached_static {
+    if d.log.out_of_time {
+        // Cut short by the wall-time budget: whether it would have come to rest is unknown.
+        fail("timeout", "wall_seconds", d.log.wall_seconds, cfg.max_wall_seconds);
+    } else if !d.log.reached_static {
         fail("static_equilibrium", "moving_node_fraction", d.log.final_moving_fraction, cfg.non_static_fraction);
     }
     if d.log.reached_static && d.log.steps < cfg.min_steps {
