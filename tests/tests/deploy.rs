@@ -1,5 +1,5 @@
-//! The deploy files (`deploy/`): every YAML file parses, every shell script passes `bash -n` (and shellcheck
-//! when it is installed), the systemd units pass `systemd-analyze verify` when it is available, every flag
+//! The deploy files (`deploy/`): every YAML file parses, every shell script passes `bash -n` and shellcheck,
+//! the systemd units pass `systemd-analyze verify` (a missing tool fails the test), every flag
 //! they use exists, and a coordinator with two workers started exactly as the systemd units and as the Slurm
 //! scripts start them (the same command lines, on loopback) makes a small dataset.
 
@@ -36,8 +36,10 @@ fn files(ext: &[&str]) -> Vec<PathBuf> {
     out
 }
 
-fn have(tool: &str) -> bool {
-    Command::new(tool).arg("--version").output().is_ok_and(|o| o.status.success())
+/// A tool a test needs: `.ci/run` installs it, and a machine without it fails the test (never a silent skip).
+fn need(tool: &str, package: &str) {
+    let ok = Command::new(tool).arg("--version").output().is_ok_and(|o| o.status.success());
+    assert!(ok, "`{tool}` is needed by this test: install it (Debian: apt-get install {package}; .ci/run does)");
 }
 
 #[test]
@@ -68,29 +70,21 @@ fn every_yaml_file_parses() {
 }
 
 #[test]
-fn every_shell_script_passes_bash_n_and_shellcheck_when_installed() {
+fn every_shell_script_passes_bash_n_and_shellcheck() {
     let scripts = files(&[".sh", ".sbatch"]);
     assert!(scripts.len() >= 2, "{scripts:?}");
-    let shellcheck = have("shellcheck");
+    need("shellcheck", "shellcheck");
     for s in &scripts {
         let o = Command::new("bash").arg("-n").arg(s).output().unwrap();
         assert!(o.status.success(), "bash -n {}: {}", s.display(), String::from_utf8_lossy(&o.stderr));
-        if shellcheck {
-            let o = Command::new("shellcheck").arg("-s").arg("bash").arg(s).output().unwrap();
-            assert!(o.status.success(), "shellcheck {}:\n{}", s.display(), String::from_utf8_lossy(&o.stdout));
-        }
-    }
-    if !shellcheck {
-        eprintln!("shellcheck not installed: only bash -n ran");
+        let o = Command::new("shellcheck").arg("-s").arg("bash").arg(s).output().unwrap();
+        assert!(o.status.success(), "shellcheck {}:\n{}", s.display(), String::from_utf8_lossy(&o.stdout));
     }
 }
 
 #[test]
-fn systemd_units_verify_when_systemd_analyze_is_available() {
-    if !have("systemd-analyze") {
-        eprintln!("systemd-analyze not available: skipped");
-        return;
-    }
+fn systemd_units_verify() {
+    need("systemd-analyze", "systemd");
     let dir = tempfile::tempdir().unwrap();
     let mut names = Vec::new();
     for u in files(&[".service"]) {

@@ -358,18 +358,10 @@ fn a_garbage_template_in_the_config_is_refused_before_anything_starts() {
 fn tls_serves_workers_that_check_the_certificate() {
     let dir = tempfile::tempdir().unwrap();
     let (cert, key) = (dir.path().join("cert.pem"), dir.path().join("key.pem"));
-    let made = std::process::Command::new("openssl")
-        .args(["req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2", "-subj", "/CN=localhost"])
-        .args(["-addext", "subjectAltName=DNS:localhost", "-addext", "basicConstraints=critical,CA:FALSE"])
-        .arg("-keyout")
-        .arg(&key)
-        .arg("-out")
-        .arg(&cert)
-        .output();
-    if !made.as_ref().is_ok_and(|o| o.status.success()) {
-        eprintln!("skipped: openssl is not available to make a test certificate");
-        return;
-    }
+    // A self-signed certificate for localhost, made here (no tool needed).
+    let made = rcgen::generate_simple_self_signed(vec!["localhost".to_owned()]).unwrap();
+    std::fs::write(&cert, made.cert.pem()).unwrap();
+    std::fs::write(&key, made.key_pair.serialize_pem()).unwrap();
     let s = Served::start(Some((cert.clone(), key)));
     let _g = s.rt.enter();
     let opts = |ca: Option<PathBuf>| ClientOptions {
