@@ -43,6 +43,9 @@ pub struct WorkerOptions {
     pub give_up_after: Duration,
     /// Long-poll wait per Lease call.
     pub poll_wait: Duration,
+    /// Threads of the worker's own pool, shared by its slots, that the executors' parallel parts run on
+    /// (none: one per core).
+    pub threads: Option<usize>,
 }
 
 impl WorkerOptions {
@@ -57,6 +60,7 @@ impl WorkerOptions {
             on_term: TermMode::Abandon,
             give_up_after: Duration::from_secs(600),
             poll_wait: Duration::from_secs(10),
+            threads: None,
         }
     }
 }
@@ -144,6 +148,8 @@ struct Ctx {
     completed: AtomicU64,
     failed: AtomicU64,
     dropped: AtomicU64,
+    /// The executors run inside it (`WorkerOptions::threads`).
+    pool: Arc<rayon::ThreadPool>,
 }
 
 /// Run the worker until the run is complete (with `exit_when_done`), `shutdown` is stopped, or the
@@ -171,7 +177,13 @@ pub async fn run_worker(
     let client = connect(&opts.client).map_err(WorkerError::Config)?;
     std::fs::create_dir_all(&opts.scratch).map_err(|e| WorkerError::Io(format!("{}: {e}", opts.scratch.display())))?;
     let jobs = opts.jobs.max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .thread_name(|i| format!("gf-worker-{i}"))
+        .build()
+        .map_err(|e| WorkerError::Config(format!("thread pool: {e}")))?;
     let ctx = Arc::new(Ctx {
+        pool: Arc::new(pool),
         opts,
         registry,
         stages,
@@ -361,9 +373,10 @@ async fn run_task_in(
     let heartbeat = tokio::spawn(heartbeat_loop(ctx.clone(), client.clone(), at.clone(), task.lease_ms, lost.clone()));
     let started = Instant::now();
     let exec_dir = out_dir.clone();
+    let pool = ctx.pool.clone();
     let mut job = tokio::task::spawn_blocking(move || {
         let progress = || {};
-        executor.execute(&input, &exec_dir, &progress)
+        pool.install(|| executor.execute(&input, &exec_dir, &progress))
     });
     let outcome = loop {
         tokio::select! {

@@ -66,6 +66,8 @@ pub fn run(args: &WorkerArgs) -> Result<gf_worker::WorkerReport, CommandError> {
     });
     o.jobs =
         if args.jobs == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { args.jobs };
+    // `--threads` (the pool this command runs on) holds for the executors too.
+    o.threads = Some(rayon::current_num_threads());
     if let Some(w) = &args.worker_id {
         o.worker_id = w.clone();
     }

@@ -165,7 +165,9 @@ pub fn run_local(
         .map_err(|e| CommandError::Other(anyhow::anyhow!("tokio runtime: {e}")))?;
     let jobs =
         if opts.jobs == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.jobs };
-    let r = rt.block_on(drive(farm.clone(), jobs, opts.progress, registry));
+    // `--threads` (the rayon pool this command runs on) holds for the executors too.
+    let threads = rayon::current_num_threads();
+    let r = rt.block_on(drive(farm.clone(), jobs, threads, opts.progress, registry));
     rt.shutdown_timeout(Duration::from_secs(5));
     r?;
     let s = snapshot(&farm, TaskList::None);
@@ -195,7 +197,13 @@ fn check_executors(c: &RunConfig, leased: &[Stage]) -> Result<(), CommandError> 
     }
 }
 
-async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry) -> Result<(), CommandError> {
+async fn drive(
+    farm: Arc<Farm>,
+    jobs: usize,
+    threads: usize,
+    progress: bool,
+    registry: Registry,
+) -> Result<(), CommandError> {
     let token = random_token();
     let tokens = TokenSet::new(Some(token.clone())).map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
     let listen = "127.0.0.1:0".parse().expect("loopback address");
@@ -214,6 +222,7 @@ async fn drive(farm: Arc<Farm>, jobs: usize, progress: bool, registry: Registry)
             tls_domain: None,
         });
         w.jobs = jobs;
+        w.threads = Some(threads);
         w.stages = Some(leased);
         w.worker_id = format!("local-{}", std::process::id());
         w.poll_wait = Duration::from_secs(2);
