@@ -125,6 +125,19 @@ fn long_trousers_rest_on_the_floor() {
 #[test]
 fn a_bad_fabric_in_a_run_config_is_refused_before_anything_runs() {
     let dir = tempfile::tempdir().unwrap();
+    // The scan and render sections are checked at start too.
+    for (section, value, want) in [
+        ("scan", json!({"rays": -3}), "$.scan: scan settings: `rays` must be a whole number"),
+        ("scan", json!({"beams": 3}), "$.scan: scan settings: unknown key `beams`"),
+        ("render", json!({"size": "big"}), "$.render: render settings: `size`"),
+    ] {
+        let cfg = dir.path().join(format!("bad_{section}.json"));
+        let mut c = json!({"templates": [{"builtin": "tee_basic", "count": 1}]});
+        c[section] = value;
+        std::fs::write(&cfg, c.to_string()).unwrap();
+        let err = garmentfarm::farm::config::RunConfig::from_file(&cfg).unwrap_err().to_string();
+        assert!(err.contains(&format!("{}: {want}", cfg.display())), "{err}");
+    }
     let cases = [
         (json!("tweed"), "$.sim.fabric: unknown fabric `tweed`"),
         (json!({"choose": ["denim", "felt"]}), "$.sim.fabric.choose[1]: unknown fabric `felt`"),

@@ -255,6 +255,9 @@ impl RunConfig {
             gf_sim::config::ConfigError::Invalid { field, message } => bad(file, &format!("$.sim.{field}"), message),
             gf_sim::config::ConfigError::Json(m) => bad(file, "$.sim", m),
         })?;
+        let (scan, render) = (section("scan")?, section("render")?);
+        crate::commands::scan::ScanSettings::from_json(&scan, None).map_err(|e| bad(file, "$.scan", e))?;
+        crate::commands::render::RenderSettings::from_json(&render).map_err(|e| bad(file, "$.render", e))?;
         Ok(Self {
             name,
             seed,
@@ -264,8 +267,8 @@ impl RunConfig {
             intersection_test,
             sample_max_attempts,
             sim,
-            scan: section("scan")?,
-            render: section("render")?,
+            scan,
+            render,
             max_attempts: max_attempts as u32,
             lease_ms: (lease * 1000.0) as u32,
             backoff_base_ms: base_ms,
