@@ -383,3 +383,23 @@ fn tls_serves_workers_that_check_the_certificate() {
     .unwrap();
     assert!(s.rt.block_on(plain.status(pb::StatusRequest { tasks: false })).is_err(), "plain text is not served");
 }
+
+#[test]
+fn a_dataset_with_another_runs_database_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.json");
+    std::fs::write(&cfg, json!({"seed": 1, "templates": [{"builtin": "tee_basic", "count": 2}]}).to_string()).unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        assert_eq!(gf_tests::garmentfarm(&["run", cfg.to_str().unwrap(), "-o", d.to_str().unwrap(), "--quiet"]), 0);
+    }
+    let before = dataset_tree(&b).unwrap();
+    // b's folder with a's database.
+    let a_db = dir.path().join("a.garmentfarm-db");
+    let paths = FarmPaths::new(&b, Some(&a_db));
+    let err = garmentfarm::farm::run::open_farm(&paths, None, &[]).unwrap_err().to_string();
+    assert!(err.contains("belongs to the run of dataset `a`") && err.contains("`b`"), "{err}");
+    let code = gf_tests::garmentfarm(&["run", "-o", b.to_str().unwrap(), "--db", a_db.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 2);
+    assert_eq!(dataset_tree(&b).unwrap(), before, "nothing in the dataset changed");
+}

@@ -62,7 +62,7 @@ fn in_memory(t: &Template, count: u64, threads: usize) -> Result<f64, CommandErr
 /// Designs per minute with specification.json + SVG + PNG written per design.
 fn with_files(t: &Template, count: u64, threads: usize) -> Result<f64, CommandError> {
     let pool = pool(threads)?;
-    let scratch = std::env::temp_dir().join(format!("garmentfarm-bench-{}-{}", std::process::id(), t.name));
+    let scratch = std::env::temp_dir().join(format!("gf-bench-{}-{}", std::process::id(), t.name));
     let _ = std::fs::remove_dir_all(&scratch);
     let opts = SampleOptions {
         count,
@@ -182,7 +182,7 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
         "{:<30} {:>6} {:>4} {:>7} {:>6} {:>6} {:>8} {:>8}  outcome",
         "template", "res", "thr", "nodes", "sew", "steps", "ms/step", "wall s"
     );
-    let scratch = std::env::temp_dir().join(format!("garmentfarm-bench-drape-{}", std::process::id()));
+    let scratch = std::env::temp_dir().join(format!("gf-bench-drape-{}", std::process::id()));
     let mut walls = Vec::new();
     for t in &ts {
         let spec_path = scratch.join(format!("{}.json", t.name));
@@ -264,7 +264,7 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let scratch = args
         .keep
         .clone()
-        .unwrap_or_else(|| std::env::temp_dir().join(format!("garmentfarm-bench-scenarios-{}", std::process::id())));
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("gf-bench-scenarios-{}", std::process::id())));
     let start = Instant::now();
     let (mut defaults_clean, mut defaults_total, mut designs_clean, mut designs_total) = (0, 0, 0u64, 0u64);
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();

@@ -51,8 +51,7 @@ fn other(e: impl std::fmt::Display) -> CommandError {
 
 /// Run the dispatch benchmark in a scratch folder (removed afterwards).
 pub fn dispatch(opts: &DispatchOptions) -> Result<DispatchReport, CommandError> {
-    let dir =
-        std::env::temp_dir().join(format!("garmentfarm-bench-{}-{}", std::process::id(), super::run::random_token()));
+    let dir = std::env::temp_dir().join(format!("gf-bench-{}-{}", std::process::id(), super::run::random_token()));
     let paths = FarmPaths::new(&dir.join("dataset"), Some(&dir.join("db")));
     std::fs::create_dir_all(&paths.db).map_err(|e| CommandError::io(&paths.db, e))?;
     let r = dispatch_in(opts, &paths);

@@ -58,6 +58,19 @@ impl Farm {
                         )));
                     }
                 }
+                // A database belongs to the dataset folder it was made for: another run's database next to
+                // this folder would hand out another run's garments.
+                let here = paths.dataset.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                if meta.folder != here {
+                    return Err(CommandError::input(format!(
+                        "{}: this database belongs to the run of dataset `{}`, not to `{}` ({}); give that \
+                         run's own database (--db), or move the folder back to its name",
+                        paths.db.display(),
+                        meta.folder,
+                        here,
+                        paths.dataset.display()
+                    )));
+                }
                 meta
             }
             None => {
