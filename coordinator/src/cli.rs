@@ -49,6 +49,31 @@ pub enum Command {
     Worker(crate::cli_farm::WorkerArgs),
     /// Progress of a farm run: per stage done / leased / failed / dead, throughput, ETA.
     Status(crate::cli_farm::StatusArgs),
+    /// Tools for a finished dataset: validate, stats, split, merge, sheet.
+    #[command(subcommand)]
+    Dataset(DatasetCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum DatasetCommand {
+    /// Check that a dataset is intact: every datapoint complete and parseable, and the properties agreeing
+    /// with the folders. Exit 1 with the list of problems.
+    Validate(ValidateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// Dataset folder (ours, or the original 2021 layout).
+    pub dir: PathBuf,
+    /// Also measure every drape again on its body and compare with the recorded measures and flags.
+    #[arg(long)]
+    pub deep: bool,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Body OBJ the garments were draped on, for --deep on a dataset draped on an OBJ.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

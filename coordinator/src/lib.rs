@@ -121,6 +121,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
             );
         }
         Command::Status(args) => crate::commands::status::run(&args)?,
+        Command::Dataset(cmd) => crate::commands::dataset::run(cmd)?,
     }
     Ok(())
 }

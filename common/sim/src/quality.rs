@@ -2,7 +2,7 @@
 //! is a named flag with the value that tripped it, recorded as data.
 
 use crate::body_collider::MeshCollider;
-use crate::config::SimConfig;
+use crate::config::{SimConfig, Thresholds};
 use crate::drape::Drape;
 use crate::math::Vec3;
 use gf_geom::{edges_crossing_mesh, edges_crossing_mesh_where, self_intersection_hits, Bvh};
@@ -39,6 +39,79 @@ pub fn welded_triangles(g: &Garment, d: &Drape) -> Vec<[u32; 3]> {
 /// Height above the floor (cm) within which a node lies on it: the contact thickness and a margin.
 const FLOOR_BAND_CM: f64 = 1.0;
 
+/// The measures that depend only on where the cloth ended and on the body (so they can be taken again on a
+/// saved mesh): cloth and body edges crossing each other, the depth of nodes inside the body, and self hits.
+/// `positions` are the welded nodes, `tris` the welded triangles.
+pub fn contact_measures(
+    positions: &[Vec3],
+    tris: &[[u32; 3]],
+    body: &MeshCollider,
+    body_positions: &[Vec3],
+    body_edges: &[[u32; 2]],
+    deep_cm: f64,
+    m: &mut Measures,
+) {
+    let cloth_edges = gf_geom::unique_edges(tris);
+    if let Ok(cloth) = Bvh::from_slices(positions, tris) {
+        // Body edges where the body leaves no room for cloth (touching thighs) are not counted: no cloth
+        // can keep out of them.
+        let roomy: Vec<[u32; 2]> =
+            body_edges.iter().copied().filter(|e| body.has_room(e[0]) && body.has_room(e[1])).collect();
+        if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, &roomy) {
+            m.body_edges_crossing_length_cm = c.total_length;
+        }
+        // Likewise two cloth layers squeezed where the body leaves no room cannot stay apart.
+        let free_edges: Vec<[u32; 2]> = cloth_edges
+            .iter()
+            .copied()
+            .filter(|e| !e.iter().all(|&v| body.in_no_room_zone(positions[v as usize])))
+            .collect();
+        if let Ok(s) = self_intersection_hits(&cloth, &free_edges) {
+            m.self_hits = s.hits;
+        }
+    }
+    let body_tris = &body.bvh().mesh().triangles;
+    let roomy_tri = |t: u32| body_tris[t as usize].iter().all(|&v| body.has_room(v));
+    if let Ok(c) = edges_crossing_mesh_where(body.bvh(), positions, &cloth_edges, roomy_tri) {
+        m.cloth_edges_crossing_body = c.edges.len();
+    }
+    let depths: Vec<f64> = positions
+        .iter()
+        .map(|p| body.sdf().signed_distance(*p, deep_cm.max(10.0)).map_or(f64::INFINITY, |s| s.distance))
+        .collect();
+    let deep = depths.iter().filter(|&&x| x < -deep_cm).count();
+    m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;
+    m.deepest_cm = (-depths.iter().copied().fold(f64::INFINITY, f64::min)).max(0.0);
+}
+
+/// The `intersect_colliders` and `intersect_self` flags of the contact measures.
+pub fn contact_failures(m: &Measures, th: &Thresholds) -> Vec<Failure> {
+    let mut fails = Vec::new();
+    let mut fail =
+        |reason, measure, value: f64, threshold: f64| fails.push(Failure { reason, measure, value, threshold });
+    if m.body_edges_crossing_length_cm > th.body_edges_crossing_cm {
+        fail(
+            "intersect_colliders",
+            "body_edges_crossing_length_cm",
+            m.body_edges_crossing_length_cm,
+            th.body_edges_crossing_cm,
+        );
+    } else if m.cloth_edges_crossing_body > th.cloth_edges_crossing {
+        fail(
+            "intersect_colliders",
+            "cloth_edges_crossing_body",
+            m.cloth_edges_crossing_body as f64,
+            th.cloth_edges_crossing as f64,
+        );
+    } else if m.deep_node_fraction > th.deep_node_fraction {
+        fail("intersect_colliders", "deep_node_fraction", m.deep_node_fraction, th.deep_node_fraction);
+    }
+    if m.self_hits > th.self_hits {
+        fail("intersect_self", "self_hits", m.self_hits as f64, th.self_hits as f64);
+    }
+    fails
+}
+
 /// Measure and judge a drape.
 pub fn check(
     g: &Garment,
@@ -70,57 +143,9 @@ pub fn check(
         fail("seam_open", "seam_max_stretch", m.seam_max_stretch, th.seam_stretch);
     }
     let tris = welded_triangles(g, d);
-    let cloth_edges = gf_geom::unique_edges(&tris);
-    if let Ok(cloth) = Bvh::from_slices(&d.positions, &tris) {
-        // Body edges where the body leaves no room for cloth (touching thighs) are not counted: no cloth
-        // can keep out of them.
-        let roomy: Vec<[u32; 2]> =
-            body_edges.iter().copied().filter(|e| body.has_room(e[0]) && body.has_room(e[1])).collect();
-        if let Ok(c) = edges_crossing_mesh(&cloth, body_positions, &roomy) {
-            m.body_edges_crossing_length_cm = c.total_length;
-        }
-        // Likewise two cloth layers squeezed where the body leaves no room cannot stay apart.
-        let free_edges: Vec<[u32; 2]> = cloth_edges
-            .iter()
-            .copied()
-            .filter(|e| !e.iter().all(|&v| body.in_no_room_zone(d.positions[v as usize])))
-            .collect();
-        if let Ok(s) = self_intersection_hits(&cloth, &free_edges) {
-            m.self_hits = s.hits;
-        }
-    }
-    let body_tris = &body.bvh().mesh().triangles;
-    let roomy_tri = |t: u32| body_tris[t as usize].iter().all(|&v| body.has_room(v));
-    if let Ok(c) = edges_crossing_mesh_where(body.bvh(), &d.positions, &cloth_edges, roomy_tri) {
-        m.cloth_edges_crossing_body = c.edges.len();
-    }
-    let depths: Vec<f64> = d
-        .positions
-        .iter()
-        .map(|p| body.sdf().signed_distance(*p, th.deep_cm.max(10.0)).map_or(f64::INFINITY, |s| s.distance))
-        .collect();
-    let deep = depths.iter().filter(|&&x| x < -th.deep_cm).count();
-    m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;
-    m.deepest_cm = (-depths.iter().copied().fold(f64::INFINITY, f64::min)).max(0.0);
-    if m.body_edges_crossing_length_cm > th.body_edges_crossing_cm {
-        fail(
-            "intersect_colliders",
-            "body_edges_crossing_length_cm",
-            m.body_edges_crossing_length_cm,
-            th.body_edges_crossing_cm,
-        );
-    } else if m.cloth_edges_crossing_body > th.cloth_edges_crossing {
-        fail(
-            "intersect_colliders",
-            "cloth_edges_crossing_body",
-            m.cloth_edges_crossing_body as f64,
-            th.cloth_edges_crossing as f64,
-        );
-    } else if m.deep_node_fraction > th.deep_node_fraction {
-        fail("intersect_colliders", "deep_node_fraction", m.deep_node_fraction, th.deep_node_fraction);
-    }
-    if m.self_hits > th.self_hits {
-        fail("intersect_self", "self_hits", m.self_hits as f64, th.self_hits as f64);
+    contact_measures(&d.positions, &tris, body, body_positions, body_edges, th.deep_cm, &mut m);
+    for f in contact_failures(&m, th) {
+        fail(f.reason, f.measure, f.value, f.threshold);
     }
     // Slid off: nodes that ended far below the lowest point of the garment as placed (the 2021 rule), or,
     // on a floor, that fell onto it from higher than that: long garments cannot fall far below their lowest

@@ -7,6 +7,7 @@ pub mod bench_farm;
 pub mod bench_stages;
 pub mod body;
 pub mod coordinator;
+pub mod dataset;
 pub mod drape;
 pub mod garment_obj;
 pub mod grade;
