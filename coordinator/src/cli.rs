@@ -59,6 +59,42 @@ pub enum DatasetCommand {
     /// Check that a dataset is intact: every datapoint complete and parseable, and the properties agreeing
     /// with the folders. Exit 1 with the list of problems.
     Validate(ValidateArgs),
+    /// Training / validation / test lists (NeuralTailor's `data_split_on_full_dataset.json` form), stratified
+    /// by template; failed garments are left out unless --include-failed.
+    Split(SplitArgs),
+    /// One dataset from several runs: hard links where possible, copies otherwise; names must stay unique.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SplitArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Fraction of each template's garments for validation.
+    #[arg(long, default_value_t = 0.1)]
+    pub valid: f64,
+    /// Fraction of each template's garments for testing.
+    #[arg(long, default_value_t = 0.1)]
+    pub test: f64,
+    /// Seed of the split: the same seed gives the same split.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Keep the garments listed as failures.
+    #[arg(long)]
+    pub include_failed: bool,
+    /// Output split file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Dataset folders to merge (two or more).
+    #[arg(required = true, num_args = 2..)]
+    pub inputs: Vec<PathBuf>,
+    /// Output dataset folder (must not exist, or be empty).
+    #[arg(short, long)]
+    pub output: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -1,6 +1,8 @@
 //! `garmentfarm dataset <verb>`: tools for a finished dataset (ours or one in the original 2021 layout),
 //! one module per verb. Each reads the dataset through `crate::dataset::index::DatasetIndex`.
 
+pub mod merge;
+pub mod split;
 pub mod validate;
 pub mod validate_deep;
 
@@ -25,6 +27,30 @@ pub fn run(cmd: DatasetCommand) -> Result<(), CommandError> {
                     r.problems.len()
                 )));
             }
+        }
+        DatasetCommand::Split(a) => {
+            let opts = split::SplitOptions { valid: a.valid, test: a.test, seed: a.seed, include_failed: a.include_failed };
+            let s = split::run(&a.dir, &opts, &a.output)?;
+            println!(
+                "wrote {}: {} training, {} validation, {} test ({} failed garments left out)",
+                a.output.display(),
+                s.training.len(),
+                s.validation.len(),
+                s.test.len(),
+                s.left_out
+            );
+        }
+        DatasetCommand::Merge(a) => {
+            let inputs: Vec<&std::path::Path> = a.inputs.iter().map(|p| p.as_path()).collect();
+            let r = merge::merge(&inputs, &a.output)?;
+            println!(
+                "merged {} datasets into {}: {} datapoints ({} files linked, {} copied)",
+                inputs.len(),
+                a.output.display(),
+                r.datapoints,
+                r.linked,
+                r.copied
+            );
         }
     }
     Ok(())
