@@ -261,6 +261,20 @@ pub enum BenchCommand {
     Scan(BenchStageArgs),
     /// Front + back renders: seconds per garment (synthetic 10k / 40k faces and any OBJs given), 1 and 2 threads.
     Render(BenchStageArgs),
+    /// `dataset validate` (not deep): datapoints per minute over DIR's datapoints hard-linked to --count.
+    Validate(BenchValidateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchValidateArgs {
+    /// A finished dataset that validates clean; its datapoints are copied (hard links) to make the set.
+    pub dir: PathBuf,
+    /// Datapoints in the measured set.
+    #[arg(long, default_value_t = 2000)]
+    pub count: usize,
+    /// Runs (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
 }
 
 #[derive(Debug, Args)]

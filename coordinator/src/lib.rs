@@ -108,6 +108,9 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         Command::Bench(BenchCommand::Crash(args)) => crate::commands::bench_farm::crash(&args)?,
         Command::Bench(BenchCommand::Scan(args)) => crate::commands::bench_stages::scan(&args)?,
         Command::Bench(BenchCommand::Render(args)) => crate::commands::bench_stages::render(&args)?,
+        Command::Bench(BenchCommand::Validate(args)) => {
+            crate::commands::dataset::validate_bench::run(&args.dir, args.count, args.repeat)?
+        }
         Command::Run(args) => {
             let r = crate::commands::run::run(&args)?;
             println!("{}", r.text(&args.output));

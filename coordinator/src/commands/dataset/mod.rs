@@ -4,6 +4,7 @@
 pub mod merge;
 pub mod split;
 pub mod validate;
+pub mod validate_bench;
 pub mod validate_deep;
 
 use crate::cli::DatasetCommand;
