@@ -1,0 +1,419 @@
+//! `garmentfarm dataset ...` on small generated datasets: validate finds and names each corruption (and reads
+//! the original 2021 layout), split is deterministic, stratified and covers every clean garment once, merge
+//! keeps its inputs unchanged and its output validates clean, sheet and stats draw what the dataset holds.
+
+use garmentfarm::commands::dataset::validate::{validate, Problem, ValidateOptions};
+use gf_tests::{garmentfarm, read_json, tree};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// A real run (sample, drape, scan, render) of two skirt templates at a coarse mesh, made once per test
+/// binary; tests copy it before changing anything.
+fn run_dataset(seed: u64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gf-dataset-tools-{}-{seed}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = json!({
+        "seed": seed,
+        "templates": [{"builtin": "skirt_flared", "count": 3}, {"builtin": "skirt_pencil_4", "count": 2}],
+        "stages": ["sample", "drape", "scan", "render"],
+        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey"},
+        "render": {"size": 48},
+    });
+    let cfg_file = dir.join("cfg.json");
+    std::fs::write(&cfg_file, cfg.to_string()).unwrap();
+    let out = dir.join(format!("run{seed}"));
+    let args = ["run", cfg_file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "1"];
+    assert_eq!(garmentfarm(&args), 0);
+    out
+}
+
+fn base() -> &'static Path {
+    static D: OnceLock<PathBuf> = OnceLock::new();
+    D.get_or_init(|| run_dataset(3))
+}
+
+fn second() -> &'static Path {
+    static D: OnceLock<PathBuf> = OnceLock::new();
+    D.get_or_init(|| run_dataset(4))
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// A fresh copy of `src` in a temporary folder (kept alive by the returned guard).
+fn copy_of(src: &Path) -> (tempfile::TempDir, PathBuf) {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join(src.file_name().unwrap());
+    copy_tree(src, &d);
+    (t, d)
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| {
+            let e = e.unwrap();
+            let name = e.file_name().to_string_lossy().into_owned();
+            (e.file_type().unwrap().is_dir() && name != "renders").then_some(name)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+fn problems(dir: &Path) -> Vec<Problem> {
+    validate(dir, &ValidateOptions::default()).unwrap().problems
+}
+
+fn write_props(dir: &Path, props: &Value) {
+    std::fs::write(dir.join("dataset_properties.json"), serde_json::to_string_pretty(props).unwrap()).unwrap();
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn a_fresh_run_validates_clean_plain_and_deep() {
+    let d = base();
+    let r = validate(d, &ValidateOptions::default()).unwrap();
+    assert_eq!(r.datapoints, 5);
+    assert!(r.problems.is_empty(), "{:#?}", r.problems);
+    let deep = validate(d, &ValidateOptions { deep: true, body: None }).unwrap();
+    assert!(deep.problems.is_empty(), "{:#?}", deep.problems);
+    assert_eq!(garmentfarm(&["dataset", "validate", s(d), "--json"]), 0);
+    assert_eq!(garmentfarm(&["dataset", "validate", s(d), "--deep"]), 0);
+}
+
+#[test]
+fn each_corruption_is_detected_and_named() {
+    let (_t, clean) = copy_of(base());
+    let ns = names(&clean);
+    let (a, b) = (&ns[0], &ns[1]);
+    type Corrupt = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, Corrupt, String, &str)> = vec![
+        (
+            "deleted file",
+            Box::new({
+                let a = a.clone();
+                move |d: &Path| std::fs::remove_file(d.join(&a).join(format!("{a}_camera_front.png"))).unwrap()
+            }),
+            format!("{a}/{a}_camera_front.png"),
+            "missing",
+        ),
+        (
+            "truncated OBJ",
+            Box::new({
+                let a = a.clone();
+                move |d: &Path| {
+                    let p = d.join(&a).join(format!("{a}_sim.obj"));
+                    let bytes = std::fs::read(&p).unwrap();
+                    std::fs::write(&p, &bytes[..bytes.len() * 2 / 3]).unwrap();
+                }
+            }),
+            format!("{a}/{a}_sim.obj"),
+            "",
+        ),
+        (
+            "wrong label count",
+            Box::new({
+                let b = b.clone();
+                move |d: &Path| {
+                    let p = d.join(&b).join(format!("{b}_sim_segmentation.txt"));
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    let fewer: String = text.lines().skip(1).map(|l| format!("{l}\n")).collect();
+                    std::fs::write(&p, fewer).unwrap();
+                }
+            }),
+            format!("{b}/{b}_sim_segmentation.txt"),
+            "labels for the",
+        ),
+        (
+            "a label that is no panel",
+            Box::new({
+                let b = b.clone();
+                move |d: &Path| {
+                    let p = d.join(&b).join(format!("{b}_scan_imitation_segmentation.txt"));
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    std::fs::write(&p, text.replacen("stitch", "sleeve_nowhere", 1)).unwrap();
+                }
+            }),
+            format!("{b}/{b}_scan_imitation_segmentation.txt"),
+            "sleeve_nowhere",
+        ),
+        (
+            "a properties list naming a missing garment",
+            Box::new(|d: &Path| {
+                let mut p = read_json(&d.join("dataset_properties.json"));
+                p["sim"]["stats"]["fails"]["static_equilibrium"] = json!(["skirt_flared_GONE000000"]);
+                write_props(d, &p);
+            }),
+            "dataset_properties.json".to_owned(),
+            "skirt_flared_GONE000000",
+        ),
+        (
+            "an extra folder",
+            Box::new(|d: &Path| std::fs::create_dir(d.join("holiday_photos")).unwrap()),
+            "holiday_photos".to_owned(),
+            "not a datapoint",
+        ),
+        (
+            "a copied datapoint",
+            Box::new({
+                let a = a.clone();
+                move |d: &Path| copy_tree(&d.join(&a), &d.join("skirt_flared_COPY000000"))
+            }),
+            "skirt_flared_COPY000000".to_owned(),
+            "orphan",
+        ),
+        (
+            "a render of the wrong size",
+            Box::new({
+                let a = a.clone();
+                move |d: &Path| {
+                    let p = d.join(&a).join(format!("{a}_camera_back.png"));
+                    std::fs::copy(d.join(&a).join(format!("{a}_pattern.png")), p).unwrap();
+                }
+            }),
+            format!("{a}/{a}_camera_back.png"),
+            "48 x 48",
+        ),
+        (
+            "a spec that does not parse",
+            Box::new({
+                let a = a.clone();
+                move |d: &Path| std::fs::write(d.join(&a).join("specification.json"), "{\"pattern\": 3}").unwrap()
+            }),
+            format!("{a}/specification.json"),
+            "pattern",
+        ),
+    ];
+    for (what, corrupt, path, needle) in cases {
+        let (_t, d) = copy_of(&clean);
+        corrupt(&d);
+        let ps = problems(&d);
+        assert!(
+            ps.iter().any(|p| p.path == path && p.problem.contains(needle)),
+            "{what}: no problem at {path} containing `{needle}` in {ps:#?}"
+        );
+        assert_eq!(garmentfarm(&["dataset", "validate", s(&d)]), 1, "{what}");
+    }
+}
+
+#[test]
+fn a_missing_properties_file_is_a_problem_naming_it() {
+    let (_t, d) = copy_of(base());
+    std::fs::remove_file(d.join("dataset_properties.json")).unwrap();
+    let ps = problems(&d);
+    assert_eq!(ps.len(), 1, "{ps:#?}");
+    assert_eq!(ps[0].path, "dataset_properties.json");
+    std::fs::write(d.join("dataset_properties.json"), "{\"size\": 5, \"templates\": 7}").unwrap();
+    let ps = problems(&d);
+    assert!(ps[0].problem.contains("`templates`"), "{ps:#?}");
+    assert_eq!(garmentfarm(&["dataset", "validate", s(&d), "--json"]), 1);
+}
+
+#[test]
+fn deep_checks_find_a_mesh_moved_into_the_body() {
+    let (_t, d) = copy_of(base());
+    let a = &names(&d)[0];
+    let p = d.join(a).join(format!("{a}_sim.obj"));
+    // Pull every vertex halfway to the body's axis: the file still parses, so only the deep checks see it.
+    let text: String = std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(rest) => {
+                let c: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                format!("v {} {} {}\n", c[0] * 0.5, c[1], c[2] * 0.5)
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&p, text).unwrap();
+    assert!(problems(&d).is_empty(), "{:#?}", problems(&d));
+    let deep = validate(&d, &ValidateOptions { deep: true, body: None }).unwrap().problems;
+    assert!(
+        deep.iter().any(|p| p.path == format!("{a}/{a}_sim.obj") && p.problem.contains("intersect_colliders")),
+        "{deep:#?}"
+    );
+    assert!(deep.iter().any(|p| p.problem.contains("`measures.")), "{deep:#?}");
+    assert_eq!(garmentfarm(&["dataset", "validate", s(&d), "--deep"]), 1);
+}
+
+/// A dataset as the original 2021 code lays it out (SPEC B.11): no `farm` section and no stats files, the
+/// 2021 keys, `resolution` in the render config, a plain scan failure list, `None` labels, `renders/`.
+fn as_2021(d: &Path) {
+    let p = read_json(&d.join("dataset_properties.json"));
+    let ns = names(d);
+    for n in &ns {
+        std::fs::remove_file(d.join(n).join(format!("{n}_sim_stats.json"))).unwrap();
+        let seg = d.join(n).join(format!("{n}_sim_segmentation.txt"));
+        let text = std::fs::read_to_string(&seg).unwrap();
+        std::fs::write(&seg, text.replacen("stitch\n", "None\n", 1)).unwrap();
+        let renders = d.join("renders");
+        std::fs::create_dir_all(&renders).unwrap();
+        std::fs::copy(d.join(n).join(format!("{n}_camera_front.png")), renders.join(format!("{n}_camera_front.png")))
+            .unwrap();
+    }
+    let times = |key: &str| p["render"]["stats"][key].clone();
+    let props = json!({
+        "name": "data_5", "data_folder": "data_5_skirts_210101-10-00-00", "size": ns.len(),
+        "templates": ["skirts/skirt_flared.json", "skirts/skirt_pencil_4.json"], "to_subfolders": true,
+        "frozen": true, "body": "f_smpl_template.obj",
+        "generator": {"config": {"random_seed": 1609495200}, "stats": {"generation_time": "0.120 s"}},
+        "system_info": {"platform": "Windows", "ram": "24 GB"},
+        "render": {"config": {"resolution": [48, 48], "garment_color": [0.6, 0.1, 0.05]},
+                   "stats": {"render_time": times("render_time"), "render_time_sum": "0:00:01",
+                             "render_time_avg": "0:00:00.2"}},
+        "sim": {"config": {"sim": {"config": {"max_sim_steps": 1500}}},
+                "stats": {"fails": {"crashes": [], "fast_finish": [], "intersect_colliders": [],
+                                    "intersect_self": [], "pattern_loading": [], "static_equilibrium": [ns[0]]},
+                          "sim_time": p["sim"]["stats"]["sim_time"], "stop_over": [], "fin_frame_avg": 90}},
+        "scan_imitation": {"config": {"test_rays_num": 30, "visible_rays_num": 4},
+                           "stats": {"fails": [], "faces_removed": p["scan_imitation"]["stats"]["faces_removed"]}},
+    });
+    write_props(d, &props);
+    std::fs::write(d.join("sim_output.txt"), "simulation log\n").unwrap();
+}
+
+#[test]
+fn validate_reads_the_original_2021_layout() {
+    let (_t, d) = copy_of(base());
+    as_2021(&d);
+    assert!(problems(&d).is_empty(), "{:#?}", problems(&d));
+    let ns = names(&d);
+    // The 2021 rule: files may be missing for listed failures, not for the others.
+    std::fs::remove_file(d.join(&ns[0]).join(format!("{}_camera_back.png", ns[0]))).unwrap();
+    assert!(problems(&d).is_empty(), "{:#?}", problems(&d));
+    let b = &ns[2];
+    std::fs::remove_file(d.join(b).join(format!("{b}_scan_imitation.obj"))).unwrap();
+    let ps = problems(&d);
+    assert_eq!(ps.len(), 1, "{ps:#?}");
+    assert_eq!(ps[0].path, format!("{b}/{b}_scan_imitation.obj"));
+    // `renders/` is not a datapoint, and `None` labels are allowed only there.
+    assert!(!ps.iter().any(|p| p.path.starts_with("renders")));
+}
+
+/// A dataset of designs only (fast): 6 templates x 20.
+fn designs() -> &'static Path {
+    static D: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &D.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("designs");
+        assert_eq!(garmentfarm(&["sample", "--count", "20", "--seed", "9", "-o", s(&d), "--quiet"]), 0);
+        (t, d)
+    })
+    .1
+}
+
+fn read_split(p: &Path) -> (Vec<String>, Vec<String>, Vec<String>) {
+    let v = read_json(p);
+    let l = |k: &str| v[k].as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_owned()).collect::<Vec<_>>();
+    assert_eq!(v.as_object().unwrap().len(), 3, "{v}");
+    (l("training"), l("validation"), l("test"))
+}
+
+#[test]
+fn split_is_deterministic_stratified_and_covers_every_clean_garment_once() {
+    let (_t, d) = copy_of(designs());
+    assert!(problems(&d).is_empty());
+    // Two garments fail: they are left out unless asked for.
+    let ns = names(&d);
+    let mut p = read_json(&d.join("dataset_properties.json"));
+    p["sim"] = json!({"config": {}, "stats": {"fails": {"slid_off": [ns[0]], "intersect_self": [ns[25]]}}});
+    write_props(&d, &p);
+    let out = _t.path();
+    let split = |seed: &str, file: &str, extra: &[&str]| {
+        let f = out.join(file);
+        let mut args = vec!["dataset", "split", s(&d), "--valid", "0.1", "--test", "0.2", "--seed", seed, "-o", s(&f)];
+        args.extend_from_slice(extra);
+        assert_eq!(garmentfarm(&args), 0);
+        f
+    };
+    let (a, b, c) = (split("7", "a.json", &[]), split("7", "b.json", &[]), split("8", "c.json", &[]));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same seed, same bytes");
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap(), "another seed, another split");
+    let (tr, va, te) = read_split(&a);
+    let mut all: Vec<String> = tr.iter().chain(&va).chain(&te).cloned().collect();
+    all.sort();
+    let clean: Vec<String> = ns.iter().filter(|n| **n != ns[0] && **n != ns[25]).map(|n| format!("designs/{n}")).collect();
+    assert_eq!(all, clean, "every clean garment exactly once");
+    // Stratified: each template's share of each list is its own fraction of its clean garments.
+    for t in ["dress_shift", "jumpsuit_straps", "pants_wide", "skirt_flared", "skirt_pencil_4", "tee_basic"] {
+        let count = |l: &[String]| l.iter().filter(|n| n.starts_with(&format!("designs/{t}_"))).count();
+        let n = count(&clean) as f64;
+        assert_eq!(count(&va), (n * 0.1).round() as usize, "{t}");
+        assert_eq!(count(&te), (n * 0.2).round() as usize, "{t}");
+    }
+    let f = split("7", "f.json", &["--include-failed"]);
+    let (tr, va, te) = read_split(&f);
+    assert_eq!(tr.len() + va.len() + te.len(), ns.len());
+    assert_eq!(garmentfarm(&["dataset", "split", s(&d), "--valid", "0.7", "--test", "0.5", "-o", s(&f)]), 2);
+    assert_eq!(garmentfarm(&["dataset", "split", s(&d), "--valid=-1", "-o", s(&f)]), 2);
+}
+
+#[test]
+fn merge_links_keeps_inputs_unchanged_and_validates_clean() {
+    let (a, b) = (base(), second());
+    let before = (tree(a), tree(b));
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("merged");
+    assert_eq!(garmentfarm(&["dataset", "merge", s(a), s(b), "-o", s(&out)]), 0);
+    assert_eq!((tree(a), tree(b)), before, "the inputs are unchanged");
+    let r = validate(&out, &ValidateOptions { deep: true, body: None }).unwrap();
+    assert!(r.problems.is_empty(), "{:#?}", r.problems);
+    assert_eq!(r.datapoints, names(a).len() + names(b).len());
+    let (pa, pb, pm) = (
+        read_json(&a.join("dataset_properties.json")),
+        read_json(&b.join("dataset_properties.json")),
+        read_json(&out.join("dataset_properties.json")),
+    );
+    assert_eq!(pm["size"], json!(pa["size"].as_u64().unwrap() + pb["size"].as_u64().unwrap()));
+    assert_eq!(pm["merged_from"].as_array().unwrap().len(), 2);
+    let times = pm["sim"]["stats"]["sim_time"].as_object().unwrap();
+    assert_eq!(times.len(), pm["size"].as_u64().unwrap() as usize);
+    // Hard links on one file system: the merged file is the input's.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let n = &names(a)[0];
+        let (x, y) = (a.join(n).join("specification.json"), out.join(n).join("specification.json"));
+        assert_eq!(std::fs::metadata(x).unwrap().ino(), std::fs::metadata(y).unwrap().ino());
+    }
+}
+
+#[test]
+fn merge_refuses_colliding_names_and_names_them() {
+    let a = base();
+    let (_t, copy) = copy_of(a);
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("merged");
+    let err = garmentfarm::commands::dataset::merge::merge(&[a, copy.as_path()], &out).unwrap_err().to_string();
+    for n in names(a) {
+        assert!(err.contains(&n), "{err}");
+    }
+    assert!(!out.exists(), "nothing is written");
+    assert_eq!(std::fs::read_dir(t.path()).unwrap().count(), 0, "no scratch folder is left");
+    assert_eq!(garmentfarm(&["dataset", "merge", s(a), s(&copy), "-o", s(&out)]), 2);
+    // Datasets of other stages do not merge.
+    let designs = designs();
+    assert_eq!(garmentfarm(&["dataset", "merge", s(a), s(designs), "-o", s(&out)]), 2);
+}
+
+#[test]
+fn bench_validate_copies_a_clean_dataset_that_stays_clean() {
+    // The benchmark refuses (exit 2) a copied set with problems, so this checks the copying as well.
+    assert_eq!(garmentfarm(&["bench", "validate", s(base()), "--count", "23", "--repeat", "1"]), 0);
+}
