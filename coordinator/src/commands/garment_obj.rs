@@ -52,12 +52,14 @@ pub fn read_obj(path: &Path) -> Result<ObjMesh, CommandError> {
 /// [`read_obj`] on text already read (`path` names it in errors).
 pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, CommandError> {
     let mut m = ObjMesh::default();
-    // Corners as (v, vt, vn) with 1-based or negative indices resolved to 0-based; checked once all counts
-    // are known, so files that list faces before some vertices still load.
-    let mut faces: Vec<(usize, Vec<[Option<i64>; 3]>)> = Vec::new();
+    // Corners as (v, vt, vn) with 1-based or negative indices resolved to 0-based, all faces in one array
+    // (a face is its line and its range of corners: no allocation per face, which dominated the reading of
+    // large meshes); checked once all counts are known, so files that list faces before some vertices load.
+    let mut corners: Vec<[Option<i64>; 3]> = Vec::new();
+    let mut faces: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
-        let mut words = raw.split_whitespace();
+        let mut words = raw.split_ascii_whitespace();
         match words.next() {
             Some("v") => {
                 let [x, y, z] = numbers::<3>(path, line, "vertex", &mut words)?;
@@ -77,19 +79,27 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, CommandError> {
             }
             Some("f") => {
                 let counts = [m.positions.len(), m.texcoords.len(), m.normals.len()];
-                let corners = words.map(|w| corner(path, line, w, counts)).collect::<Result<Vec<_>, _>>()?;
-                if corners.len() < 3 {
-                    return Err(input(path, line, format!("a face needs 3 corners, this one has {}", corners.len())));
+                let start = corners.len();
+                for w in words {
+                    corners.push(corner(path, line, w, counts)?);
                 }
-                faces.push((line, corners));
+                if corners.len() - start < 3 {
+                    let n = corners.len() - start;
+                    return Err(input(path, line, format!("a face needs 3 corners, this one has {n}")));
+                }
+                faces.push((line, start..corners.len()));
             }
             _ => {}
         }
     }
     let counts = [m.positions.len(), m.texcoords.len(), m.normals.len()];
-    for (line, corners) in faces {
-        let mut resolved = [Vec::new(), Vec::new(), Vec::new()];
-        for c in &corners {
+    let mut resolved: [Vec<u32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    for (line, range) in faces {
+        let corners = &corners[range];
+        for r in &mut resolved {
+            r.clear();
+        }
+        for c in corners {
             for (slot, what) in ["vertex", "texture coordinate", "normal"].into_iter().enumerate() {
                 if let Some(i) = c[slot] {
                     if i < 0 || i as usize >= counts[slot] {
@@ -105,13 +115,13 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, CommandError> {
                 return Err(input(path, line, format!("only some corners of the face have {what}")));
             }
         }
-        let [v, vt, vn] = resolved;
+        let [v, vt, vn] = &resolved;
         let fan = |ids: &[u32], i: usize| [ids[0], ids[i], ids[i + 1]];
         for i in 1..v.len() - 1 {
             m.triangles.push(ObjTriangle {
-                v: fan(&v, i),
-                vt: (!vt.is_empty()).then(|| fan(&vt, i)),
-                vn: (!vn.is_empty()).then(|| fan(&vn, i)),
+                v: fan(v, i),
+                vt: (!vt.is_empty()).then(|| fan(vt, i)),
+                vn: (!vn.is_empty()).then(|| fan(vn, i)),
             });
         }
     }
@@ -140,14 +150,14 @@ fn numbers<'a, const N: usize>(
 /// read so far. Returns 0-based indices (possibly out of range, checked by the caller).
 fn corner(path: &Path, line: usize, word: &str, counts: [usize; 3]) -> Result<[Option<i64>; 3], CommandError> {
     let mut out = [None; 3];
-    let mut parts = word.split('/');
+    // Split on `/` by bytes (a `str` pattern search per corner was a tenth of reading a large mesh).
+    let mut parts = word.as_bytes().split(|&b| b == b'/').map(|p| std::str::from_utf8(p).unwrap_or("?"));
     for (slot, o) in out.iter_mut().enumerate() {
         match parts.next() {
             None | Some("") if slot > 0 => {}
             None | Some("") => return Err(input(path, line, format!("face corner `{word}` has no vertex index"))),
             Some(s) => {
-                let i: i64 =
-                    s.parse().map_err(|_| input(path, line, format!("face corner `{word}` is not an index")))?;
+                let i = index(s).ok_or_else(|| input(path, line, format!("face corner `{word}` is not an index")))?;
                 *o = Some(match i {
                     0 => return Err(input(path, line, format!("face corner `{word}`: OBJ indices start at 1"))),
                     i if i > 0 => i - 1,
@@ -160,6 +170,26 @@ fn corner(path: &Path, line: usize, word: &str, counts: [usize; 3]) -> Result<[O
         return Err(input(path, line, format!("face corner `{word}` has more than three indices")));
     }
     Ok(out)
+}
+
+/// A decimal index with an optional sign (what `i64::from_str` accepts, without its generality).
+fn index(s: &str) -> Option<i64> {
+    let (neg, digits) = match s.as_bytes() {
+        [b'-', rest @ ..] => (true, rest),
+        [b'+', rest @ ..] => (false, rest),
+        all => (false, all),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return None;
+    }
+    let mut n: i64 = 0;
+    for &b in digits {
+        if !b.is_ascii_digit() {
+            return None;
+        }
+        n = n * 10 + (b - b'0') as i64;
+    }
+    Some(if neg { -n } else { n })
 }
 
 /// One label per line (SPEC B.9.2); must match the vertex count of `mesh_path`'s `vertices`.
