@@ -64,6 +64,29 @@ pub enum DatasetCommand {
     Split(SplitArgs),
     /// One dataset from several runs: hard links where possible, copies otherwise; names must stay unique.
     Merge(MergeArgs),
+    /// Contact sheets of the front renders with their names (failed garments' names in red).
+    Sheet(SheetArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SheetArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Only this template's garments.
+    #[arg(long)]
+    pub template: Option<String>,
+    /// Only garments with this failure flag (`slid_off`, `intersect_self`, `scan_imitation`, `dead`, ...).
+    #[arg(long)]
+    pub flag: Option<String>,
+    /// Garments per page; pages after the first are `SHEET_2.png`, `SHEET_3.png`, ...
+    #[arg(long, default_value_t = 48)]
+    pub per_page: usize,
+    /// Size of each picture (px).
+    #[arg(long, default_value_t = 200)]
+    pub thumb: u32,
+    /// Output PNG (the first page).
+    #[arg(short, long)]
+    pub output: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -417,3 +417,51 @@ fn bench_validate_copies_a_clean_dataset_that_stays_clean() {
     // The benchmark refuses (exit 2) a copied set with problems, so this checks the copying as well.
     assert_eq!(garmentfarm(&["bench", "validate", s(base()), "--count", "23", "--repeat", "1"]), 0);
 }
+
+#[test]
+fn sheet_draws_every_front_render_with_its_name_page_by_page() {
+    use garmentfarm::commands::dataset::sheet::{read_rgb, sheet, SheetOptions};
+    let (t, d) = copy_of(base());
+    let ns = names(&d);
+    // One garment without its render: a grey cell, not an error.
+    std::fs::remove_file(d.join(&ns[4]).join(format!("{}_camera_front.png", ns[4]))).unwrap();
+    let out = t.path().join("sheet.png");
+    let opts = SheetOptions { template: None, flag: None, per_page: 3, thumb: 40 };
+    let r = sheet(&d, &opts, &out).unwrap();
+    assert_eq!(r.garments, 5);
+    assert_eq!(r.pages, vec![out.clone(), t.path().join("sheet_2.png")]);
+    let (w1, h1, p1) = read_rgb(&r.pages[0]).unwrap();
+    let (w2, _, p2) = read_rgb(&r.pages[1]).unwrap();
+    assert!(w1 > w2, "3 cells against 2: {w1} vs {w2}");
+    let px = |p: &[u8], w: u32, x: u32, y: u32| {
+        let i = 3 * (y * w + x) as usize;
+        [p[i], p[i + 1], p[i + 2]]
+    };
+    // Cell k's picture spans x0..x0+40, y 6..46; its name is drawn below it.
+    let cell = |k: u32| 6 + k * (270 + 6) + (270 - 40) / 2;
+    for k in 0..3 {
+        let coloured = (0..40).flat_map(|dy| (0..40).map(move |dx| (dx, dy))).any(|(dx, dy)| {
+            let [r, g, b] = px(&p1, w1, cell(k) + dx, 6 + dy);
+            r > g + 40 && r > b + 40
+        });
+        assert!(coloured, "cell {k} shows a red garment");
+    }
+    let text = (0..270).any(|x| (46..h1).any(|y| px(&p1, w1, 6 + x, y)[0] < 60));
+    assert!(text, "names are written under the pictures");
+    assert_eq!(px(&p2, w2, cell(1) + 20, 26), [210, 210, 210], "the missing render is a grey cell");
+    // The same dataset gives the same bytes.
+    let again = t.path().join("again.png");
+    sheet(&d, &opts, &again).unwrap();
+    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&out).unwrap());
+    // Filters: one template, or a failure flag; a filter matching nothing is refused.
+    let tmpl = SheetOptions { template: Some("skirt_pencil_4".into()), ..opts.clone() };
+    assert_eq!(sheet(&d, &tmpl, &t.path().join("p.png")).unwrap().garments, 2);
+    let o = t.path().join("f.png");
+    assert_eq!(garmentfarm(&["dataset", "sheet", s(&d), "--flag", "slid_off", "-o", s(&o)]), 2);
+    assert_eq!(garmentfarm(&["dataset", "sheet", s(&d), "--template", "gown", "-o", s(&o)]), 2);
+    let mut p = read_json(&d.join("dataset_properties.json"));
+    p["sim"]["stats"]["fails"]["slid_off"] = json!([ns[1]]);
+    write_props(&d, &p);
+    assert_eq!(garmentfarm(&["dataset", "sheet", s(&d), "--flag", "slid_off", "-o", s(&o)]), 0);
+    assert_eq!(read_rgb(&o).unwrap().0, 270 + 2 * 6);
+}

@@ -6,3 +6,4 @@ mod png_out;
 mod svg_out;
 
 pub use layout::{svg_scale, Drawing, Label, PanelDrawing, PathCmd};
+pub use png_out::draw_text;

@@ -62,8 +62,9 @@ impl Drawing {
     }
 }
 
-/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20).
-fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
+/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20). Public for
+/// the other pictures with text (the dataset contact sheets), so there is one bundled font and one text routine.
+pub fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
     let size = if size_px >= 24 { RasterHeight::Size24 } else { RasterHeight::Size20 };
     let h = size.val() as f64;
     let (w, ph) = (pm.width() as i64, pm.height() as i64);

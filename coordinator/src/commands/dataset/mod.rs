@@ -2,6 +2,7 @@
 //! one module per verb. Each reads the dataset through `crate::dataset::index::DatasetIndex`.
 
 pub mod merge;
+pub mod sheet;
 pub mod split;
 pub mod validate;
 pub mod validate_bench;
@@ -52,6 +53,17 @@ pub fn run(cmd: DatasetCommand) -> Result<(), CommandError> {
                 r.linked,
                 r.copied
             );
+        }
+        DatasetCommand::Sheet(a) => {
+            let opts = sheet::SheetOptions {
+                template: a.template.clone(),
+                flag: a.flag.clone(),
+                per_page: a.per_page,
+                thumb: a.thumb,
+            };
+            let r = sheet::sheet(&a.dir, &opts, &a.output)?;
+            let pages: Vec<String> = r.pages.iter().map(|p| p.display().to_string()).collect();
+            println!("{} garments on {} pages: {}", r.garments, pages.len(), pages.join(", "));
         }
     }
     Ok(())
