@@ -66,6 +66,18 @@ pub enum DatasetCommand {
     Merge(MergeArgs),
     /// Contact sheets of the front renders with their names (failed garments' names in red).
     Sheet(SheetArgs),
+    /// A report (Markdown and HTML, PNG plots) of what the dataset holds: templates, failures, times,
+    /// vertex counts, parameter values, fabrics and bodies.
+    Stats(StatsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Report folder (created): `report.md`, `report.html`, `plots/`.
+    #[arg(short, long)]
+    pub output: PathBuf,
 }
 
 #[derive(Debug, Args)]

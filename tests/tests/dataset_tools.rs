@@ -465,3 +465,41 @@ fn sheet_draws_every_front_render_with_its_name_page_by_page() {
     assert_eq!(garmentfarm(&["dataset", "sheet", s(&d), "--flag", "slid_off", "-o", s(&o)]), 0);
     assert_eq!(read_rgb(&o).unwrap().0, 270 + 2 * 6);
 }
+
+#[test]
+fn stats_reports_templates_failures_times_parameters_and_fabrics() {
+    let (t, d) = copy_of(base());
+    let ns = names(&d);
+    let mut p = read_json(&d.join("dataset_properties.json"));
+    p["sim"]["stats"]["fails"]["slid_off"] = json!([ns[0], ns[1]]);
+    write_props(&d, &p);
+    let out = t.path().join("report");
+    assert_eq!(garmentfarm(&["dataset", "stats", s(&d), "-o", s(&out)]), 0);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    // Garments and failure rate per template: the first two skirts of three failed.
+    assert!(md.contains("| skirt\\_flared | 3 | 2 | 66.7 % |"), "{md}");
+    assert!(md.contains("| skirt\\_pencil\\_4 | 2 | 0 | 0.0 % |"), "{md}");
+    assert!(md.contains("| sim.stats.fails.slid\\_off | 2 | 40.0 % |"), "{md}");
+    assert!(html.contains("<td>skirt_flared</td><td>3</td><td>2</td><td>66.7 %</td>"), "{html}");
+    for needle in ["drape time (s)", "render time (s)", "draped vertices", "skirt_flared: ", "fabric stretch", "cotton_jersey"] {
+        assert!(html.contains(needle), "{needle} in {html}");
+    }
+    // Every plot the report shows is a PNG file beside it, of the plot size.
+    let mut shown = 0;
+    for line in html.lines().filter(|l| l.contains("<img src=")) {
+        let file = line.split('"').nth(1).unwrap();
+        let png = std::fs::read(out.join(file)).unwrap();
+        assert_eq!(garmentfarm::commands::dataset::validate::png_size(&png), Some((480, 200)), "{file}");
+        shown += 1;
+    }
+    assert_eq!(shown, std::fs::read_dir(out.join("plots")).unwrap().count());
+    // A histogram counts every garment: the caption of the vertex counts says 5 values.
+    assert!(html.contains("draped vertices: sim.stats.vertices: 5 values in 20 bins"), "{html}");
+    // The same dataset gives the same report, byte for byte.
+    let again = t.path().join("again");
+    assert_eq!(garmentfarm(&["dataset", "stats", s(&d), "-o", s(&again)]), 0);
+    assert_eq!(tree(&out), tree(&again));
+    // A report is not written over.
+    assert_eq!(garmentfarm(&["dataset", "stats", s(&d), "-o", s(&out)]), 2);
+}

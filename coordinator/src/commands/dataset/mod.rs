@@ -4,6 +4,8 @@
 pub mod merge;
 pub mod sheet;
 pub mod split;
+pub mod stats;
+pub mod stats_report;
 pub mod validate;
 pub mod validate_bench;
 pub mod validate_deep;
@@ -64,6 +66,10 @@ pub fn run(cmd: DatasetCommand) -> Result<(), CommandError> {
             let r = sheet::sheet(&a.dir, &opts, &a.output)?;
             let pages: Vec<String> = r.pages.iter().map(|p| p.display().to_string()).collect();
             println!("{} garments on {} pages: {}", r.garments, pages.len(), pages.join(", "));
+        }
+        DatasetCommand::Stats(a) => {
+            let r = stats::stats(&a.dir, &a.output)?;
+            println!("wrote {} and {} ({} plots)", r.markdown.display(), r.html.display(), r.plots);
         }
     }
     Ok(())
