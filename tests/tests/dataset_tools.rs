@@ -503,3 +503,58 @@ fn stats_reports_templates_failures_times_parameters_and_fabrics() {
     // A report is not written over.
     assert_eq!(garmentfarm(&["dataset", "stats", s(&d), "-o", s(&out)]), 2);
 }
+
+/// The README's Python block (after the `python-snippet` marker), exactly as written there.
+fn readme_snippet() -> String {
+    let readme = std::fs::read_to_string(gf_tests::root().join("README.md")).unwrap();
+    let after = readme.split("<!-- python-snippet -->").nth(1).expect("README has the python-snippet marker");
+    let body = after.split("```python\n").nth(1).expect("a python block follows the marker");
+    body.split("\n```").next().unwrap().to_owned() + "\n"
+}
+
+fn succeeds(cmd: &mut std::process::Command) -> bool {
+    cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).status().is_ok_and(|s| s.success())
+}
+
+/// A virtualenv with trimesh installed from PyPI, kept in the target's scratch folder between runs and made
+/// when missing (installing python3-venv with apt-get where the machine lacks it). Fails if it cannot be made.
+fn trimesh_python() -> PathBuf {
+    use std::process::Command;
+    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("venv-trimesh");
+    let py = venv.join("bin/python");
+    if succeeds(Command::new(&py).args(["-c", "import trimesh"])) {
+        return py;
+    }
+    let _ = std::fs::remove_dir_all(&venv);
+    if !succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
+        let _ = std::fs::remove_dir_all(&venv);
+        assert!(succeeds(Command::new("apt-get").arg("update")), "apt-get update failed");
+        assert!(
+            succeeds(Command::new("apt-get").args(["install", "-y", "python3-venv"])),
+            "python3 -m venv failed and python3-venv could not be installed"
+        );
+        assert!(succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "python3 -m venv failed");
+    }
+    let pip = Command::new(&py).args(["-m", "pip", "install", "--quiet", "trimesh"]).output().unwrap();
+    assert!(pip.status.success(), "pip install trimesh failed: {}", String::from_utf8_lossy(&pip.stderr));
+    assert!(succeeds(Command::new(&py).args(["-c", "import trimesh"])), "trimesh does not import");
+    py
+}
+
+#[test]
+fn python_snippet_loads_a_datapoint() {
+    let py = trimesh_python();
+    let t = tempfile::tempdir().unwrap();
+    let script = t.path().join("load_datapoint.py");
+    std::fs::write(&script, readme_snippet()).unwrap();
+    for name in names(base()) {
+        let folder = base().join(&name);
+        let out = std::process::Command::new(&py).arg(&script).arg(&folder).output().unwrap();
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let obj = std::fs::read_to_string(folder.join(format!("{name}_sim.obj"))).unwrap();
+        let count = |k: &str| obj.lines().filter(|l| l.starts_with(k)).count();
+        let panels = read_json(&folder.join("specification.json"))["pattern"]["panels"].as_object().unwrap().len();
+        let want = format!("{name} {panels} panels {} vertices {} faces\n", count("v "), count("f "));
+        assert_eq!(String::from_utf8_lossy(&out.stdout), want);
+    }
+}
