@@ -348,7 +348,8 @@ fn split_is_deterministic_stratified_and_covers_every_clean_garment_once() {
     let (tr, va, te) = read_split(&a);
     let mut all: Vec<String> = tr.iter().chain(&va).chain(&te).cloned().collect();
     all.sort();
-    let clean: Vec<String> = ns.iter().filter(|n| **n != ns[0] && **n != ns[25]).map(|n| format!("designs/{n}")).collect();
+    let clean: Vec<String> =
+        ns.iter().filter(|n| **n != ns[0] && **n != ns[25]).map(|n| format!("designs/{n}")).collect();
     assert_eq!(all, clean, "every clean garment exactly once");
     // Stratified: each template's share of each list is its own fraction of its clean garments.
     for t in ["dress_shift", "jumpsuit_straps", "pants_wide", "skirt_flared", "skirt_pencil_4", "tee_basic"] {
@@ -482,7 +483,9 @@ fn stats_reports_templates_failures_times_parameters_and_fabrics() {
     assert!(md.contains("| skirt\\_pencil\\_4 | 2 | 0 | 0.0 % |"), "{md}");
     assert!(md.contains("| sim.stats.fails.slid\\_off | 2 | 40.0 % |"), "{md}");
     assert!(html.contains("<td>skirt_flared</td><td>3</td><td>2</td><td>66.7 %</td>"), "{html}");
-    for needle in ["drape time (s)", "render time (s)", "draped vertices", "skirt_flared: ", "fabric stretch", "cotton_jersey"] {
+    for needle in
+        ["drape time (s)", "render time (s)", "draped vertices", "skirt_flared: ", "fabric stretch", "cotton_jersey"]
+    {
         assert!(html.contains(needle), "{needle} in {html}");
     }
     // Every plot the report shows is a PNG file beside it, of the plot size.

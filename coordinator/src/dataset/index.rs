@@ -62,7 +62,9 @@ pub fn read_properties(dir: &Path) -> Result<Value, CommandError> {
 pub fn template_names(props: &Value) -> Result<Vec<String>, String> {
     let paths: Vec<&str> = match &props["templates"] {
         Value::String(s) => vec![s.as_str()],
-        Value::Array(a) => a.iter().map(|v| v.as_str().ok_or("`templates`: expected file names")).collect::<Result<_, _>>()?,
+        Value::Array(a) => {
+            a.iter().map(|v| v.as_str().ok_or("`templates`: expected file names")).collect::<Result<_, _>>()?
+        }
         Value::Null => return Err("`templates` is missing".into()),
         other => return Err(format!("`templates`: expected a file name or a list, got {other}")),
     };
@@ -120,7 +122,8 @@ impl DatasetIndex {
         let templates = template_names(&props).map_err(bad)?;
         let fail_lists = fail_lists(&props).map_err(bad)?;
         let origin = if props.get("farm").is_some() { Origin::Farm } else { Origin::Original };
-        let stages = Stage::ALL.into_iter().filter(|s| *s == Stage::Sample || props.get(s.section()).is_some()).collect();
+        let stages =
+            Stage::ALL.into_iter().filter(|s| *s == Stage::Sample || props.get(s.section()).is_some()).collect();
         let mut folders = Vec::new();
         for e in std::fs::read_dir(dir).map_err(|e| CommandError::io(dir, e))? {
             let e = e.map_err(|e| CommandError::io(dir, e))?;

@@ -34,7 +34,8 @@ pub fn parse_seconds(text: &str) -> Option<f64> {
         None => (0.0, text),
     };
     let mut parts = hms.split(':');
-    let (h, m, s) = (parts.next()?.parse::<f64>().ok()?, parts.next()?.parse::<f64>().ok()?, parts.next()?.parse::<f64>().ok()?);
+    let (h, m, s) =
+        (parts.next()?.parse::<f64>().ok()?, parts.next()?.parse::<f64>().ok()?, parts.next()?.parse::<f64>().ok()?);
     if parts.next().is_some() {
         return None;
     }
@@ -156,18 +157,27 @@ fn merged_properties(inputs: &[DatasetIndex], out_name: &str) -> Value {
                 *sums.entry(stage.clone()).or_default() += t.as_str().and_then(parse_seconds).unwrap_or(0.0);
             }
         }
-        farm.insert("stage_time_sum".into(), json!(sums.into_iter().map(|(k, v)| (k, json!(timedelta_text(v)))).collect::<Map<_, _>>()));
+        farm.insert(
+            "stage_time_sum".into(),
+            json!(sums.into_iter().map(|(k, v)| (k, json!(timedelta_text(v)))).collect::<Map<_, _>>()),
+        );
         if let Some(Value::Object(dead)) = farm.get_mut("dead_letters") {
             for l in dead.values_mut() {
                 sort_unique(l);
             }
         }
-        let fields: BTreeSet<&str> =
-            inputs.iter().flat_map(|ix| ix.props["farm"]["timing_fields"].as_array().into_iter().flatten()).filter_map(Value::as_str).collect();
+        let fields: BTreeSet<&str> = inputs
+            .iter()
+            .flat_map(|ix| ix.props["farm"]["timing_fields"].as_array().into_iter().flatten())
+            .filter_map(Value::as_str)
+            .collect();
         farm.insert("timing_fields".into(), json!(fields));
         farm.retain(|k, _| !k.starts_with("stage_time_sum_") && !k.starts_with("timing_fields_"));
     }
-    let from: Vec<Value> = inputs.iter().map(|ix| json!({"name": tag(ix), "size": ix.props["size"], "folder": ix.root.display().to_string()})).collect();
+    let from: Vec<Value> = inputs
+        .iter()
+        .map(|ix| json!({"name": tag(ix), "size": ix.props["size"], "folder": ix.root.display().to_string()}))
+        .collect();
     o.insert("merged_from".into(), Value::Array(from));
     merged
 }
@@ -296,7 +306,8 @@ fn build(indices: &[DatasetIndex], dir: &Path, out_name: &str) -> Result<MergeRe
             }
             // Template copies are kept as they are (one per template); other root files (logs) get the
             // input's name in front, as the 2021 merge does.
-            let target = if file.contains("_template_") { file.clone() } else { format!("{}_{file}", ix.folder_name()) };
+            let target =
+                if file.contains("_template_") { file.clone() } else { format!("{}_{file}", ix.folder_name()) };
             let bytes = std::fs::read(e.path()).map_err(|err| CommandError::io(e.path(), err))?;
             match root_files.get(&target) {
                 Some(b) if *b == bytes => {}

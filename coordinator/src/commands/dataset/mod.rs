@@ -25,15 +25,12 @@ pub fn run(cmd: DatasetCommand) -> Result<(), CommandError> {
                 print!("{}", validate::report_text(&r, &a.dir));
             }
             if !r.problems.is_empty() {
-                return Err(CommandError::Other(anyhow::anyhow!(
-                    "{}: {} problems",
-                    a.dir.display(),
-                    r.problems.len()
-                )));
+                return Err(CommandError::Other(anyhow::anyhow!("{}: {} problems", a.dir.display(), r.problems.len())));
             }
         }
         DatasetCommand::Split(a) => {
-            let opts = split::SplitOptions { valid: a.valid, test: a.test, seed: a.seed, include_failed: a.include_failed };
+            let opts =
+                split::SplitOptions { valid: a.valid, test: a.test, seed: a.seed, include_failed: a.include_failed };
             let s = split::run(&a.dir, &opts, &a.output)?;
             println!(
                 "wrote {}: {} training, {} validation, {} test ({} failed garments left out)",

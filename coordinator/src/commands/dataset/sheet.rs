@@ -67,10 +67,13 @@ fn blit(pm: &mut Pixmap, (w, h, src): &(u32, u32, Vec<u8>), x0: u32, y0: u32, t:
     let width = pm.width() as usize;
     let data = pm.data_mut();
     for ty in 0..th {
-        let (sy0, sy1) = ((ty as u64 * *h as u64 / th as u64) as u32, (((ty + 1) as u64 * *h as u64).div_ceil(th as u64)) as u32);
+        let (sy0, sy1) =
+            ((ty as u64 * *h as u64 / th as u64) as u32, (((ty + 1) as u64 * *h as u64).div_ceil(th as u64)) as u32);
         for tx in 0..tw {
-            let (sx0, sx1) =
-                ((tx as u64 * *w as u64 / tw as u64) as u32, (((tx + 1) as u64 * *w as u64).div_ceil(tw as u64)) as u32);
+            let (sx0, sx1) = (
+                (tx as u64 * *w as u64 / tw as u64) as u32,
+                (((tx + 1) as u64 * *w as u64).div_ceil(tw as u64)) as u32,
+            );
             let mut sum = [0u32; 3];
             let mut n = 0u32;
             for sy in sy0..sy1.max(sy0 + 1).min(*h) {

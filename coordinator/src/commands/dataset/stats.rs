@@ -156,12 +156,20 @@ pub fn stats(dir: &Path, out: &Path) -> Result<StatsReport, CommandError> {
             vec![t.to_string(), n.to_string(), f.to_string(), format!("{:.1} %", 100.0 * rate)]
         })
         .collect();
-    w.push(Block::Table { header: vec!["template".into(), "garments".into(), "failed".into(), "failure rate".into()], rows });
+    w.push(Block::Table {
+        header: vec!["template".into(), "garments".into(), "failed".into(), "failure rate".into()],
+        rows,
+    });
     let order: Vec<&str> = per_template.keys().copied().collect();
     let counts: Vec<f64> = per_template.values().map(|(n, _)| *n as f64).collect();
-    let rates: Vec<f64> = per_template.values().map(|(n, f)| if *n > 0 { *f as f64 / *n as f64 } else { 0.0 }).collect();
+    let rates: Vec<f64> =
+        per_template.values().map(|(n, f)| if *n > 0 { *f as f64 / *n as f64 } else { 0.0 }).collect();
     w.bars("templates_garments", &counts, format!("garments per template, left to right: {}", order.join(", ")))?;
-    w.bars("templates_failure_rate", &rates, format!("failure rate per template (0 to 1), left to right: {}", order.join(", ")))?;
+    w.bars(
+        "templates_failure_rate",
+        &rates,
+        format!("failure rate per template (0 to 1), left to right: {}", order.join(", ")),
+    )?;
 
     // Failure flags.
     w.push(Block::Heading("Failure flags".into()));
@@ -170,7 +178,10 @@ pub fn stats(dir: &Path, out: &Path) -> Result<StatsReport, CommandError> {
         w.push(Block::Para("The dataset records no failure lists.".into()));
     } else {
         let total = ix.datapoints().count().max(1) as f64;
-        let rows = lists.iter().map(|(p, n)| vec![p.to_string(), n.to_string(), format!("{:.1} %", 100.0 * *n as f64 / total)]).collect();
+        let rows = lists
+            .iter()
+            .map(|(p, n)| vec![p.to_string(), n.to_string(), format!("{:.1} %", 100.0 * *n as f64 / total)])
+            .collect();
         w.push(Block::Table { header: vec!["list".into(), "garments".into(), "of all".into()], rows });
         let heights: Vec<f64> = lists.iter().map(|(_, n)| *n as f64).collect();
         let names: Vec<&str> = lists.iter().map(|(p, _)| *p).collect();
@@ -180,20 +191,29 @@ pub fn stats(dir: &Path, out: &Path) -> Result<StatsReport, CommandError> {
     // Stage times and mesh sizes.
     let mut figures: Vec<(String, Vec<f64>)> = Vec::new();
     for stage in ix.stages.iter().filter(|s| s.is_leased()) {
-        figures.push((format!("{} time (s): {}.stats.{}", stage, stage.section(), stage.time_key()), per_garment(&ix.props, stage.section(), stage.time_key())));
+        figures.push((
+            format!("{} time (s): {}.stats.{}", stage, stage.section(), stage.time_key()),
+            per_garment(&ix.props, stage.section(), stage.time_key()),
+        ));
     }
     if ix.stages.contains(&Stage::Drape) {
         figures.push(("draped vertices: sim.stats.vertices".into(), per_garment(&ix.props, "sim", "vertices")));
         figures.push(("drape steps: sim.stats.fin_frame".into(), per_garment(&ix.props, "sim", "fin_frame")));
     }
     if ix.stages.contains(&Stage::Scan) {
-        figures.push(("faces removed by the scan: scan_imitation.stats.faces_removed".into(), per_garment(&ix.props, "scan_imitation", "faces_removed")));
+        figures.push((
+            "faces removed by the scan: scan_imitation.stats.faces_removed".into(),
+            per_garment(&ix.props, "scan_imitation", "faces_removed"),
+        ));
     }
     figures.retain(|(_, v)| !v.is_empty());
     if !figures.is_empty() {
         w.push(Block::Heading("Times and mesh sizes".into()));
         let rows = figures.iter().map(|(l, v)| Writer::summary_row(l, v)).collect();
-        w.push(Block::Table { header: ["figure", "garments", "min", "median", "mean", "max"].map(String::from).to_vec(), rows });
+        w.push(Block::Table {
+            header: ["figure", "garments", "min", "median", "mean", "max"].map(String::from).to_vec(),
+            rows,
+        });
         for (i, (label, values)) in figures.iter().enumerate() {
             w.histogram(&format!("figure_{i}"), label, &Histogram::of(values, BINS))?;
         }
@@ -279,10 +299,17 @@ fn distribution<'a>(
         w.push(Block::Table { header: vec![kind.into(), "garments".into()], rows });
         let heights: Vec<f64> = kinds.values().map(|&n| n as f64).collect();
         let names: Vec<&str> = kinds.keys().map(String::as_str).collect();
-        w.bars(&format!("{prefix}_{kind}"), &heights, format!("garments per {kind}, left to right: {}", names.join(", ")))?;
+        w.bars(
+            &format!("{prefix}_{kind}"),
+            &heights,
+            format!("garments per {kind}, left to right: {}", names.join(", ")),
+        )?;
     }
     let rows = numbers.iter().map(|(k, v)| Writer::summary_row(k, v)).collect();
-    w.push(Block::Table { header: ["field", "garments", "min", "median", "mean", "max"].map(String::from).to_vec(), rows });
+    w.push(Block::Table {
+        header: ["field", "garments", "min", "median", "mean", "max"].map(String::from).to_vec(),
+        rows,
+    });
     for (k, v) in &numbers {
         w.histogram(&format!("{prefix}_{k}"), &format!("{prefix} {k}"), &Histogram::of(v, BINS))?;
     }

@@ -12,9 +12,15 @@ use std::path::Path;
 pub enum Block {
     Heading(String),
     Para(String),
-    Table { header: Vec<String>, rows: Vec<Vec<String>> },
+    Table {
+        header: Vec<String>,
+        rows: Vec<Vec<String>>,
+    },
     /// A plot file (relative to the report) and its caption.
-    Image { file: String, caption: String },
+    Image {
+        file: String,
+        caption: String,
+    },
 }
 
 #[derive(Debug, Clone, Default)]
@@ -91,7 +97,11 @@ impl Report {
                 }
                 Block::Image { file, caption } => {
                     let c = html_escape(caption);
-                    let _ = writeln!(s, "<figure><img src=\"{}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>", html_escape(file));
+                    let _ = writeln!(
+                        s,
+                        "<figure><img src=\"{}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>",
+                        html_escape(file)
+                    );
                 }
             }
         }
@@ -156,7 +166,9 @@ pub fn bars_png(path: &Path, heights: &[f64], w: u32, h: u32) -> Result<(), Comm
         let grid = RGBColor(200, 200, 200);
         for k in 1..4 {
             let y = top / 1.05 * k as f64 / 4.0;
-            chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, y), (n, y)], grid))).map_err(|e| plot_err(e.to_string()))?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(0.0, y), (n, y)], grid)))
+                .map_err(|e| plot_err(e.to_string()))?;
         }
         chart
             .draw_series(heights.iter().enumerate().map(|(i, &v)| {

@@ -127,7 +127,10 @@ impl<'a> Expect<'a> {
             match r.as_array().map(|a| a.iter().filter_map(Value::as_u64).collect::<Vec<_>>()).as_deref() {
                 Some(&[w, h]) => Some((w as u32, h as u32)),
                 _ => {
-                    problems.push(Problem::new(PROPERTIES_FILE, format!("`render.config.resolution`: expected [width, height], got {r}")));
+                    problems.push(Problem::new(
+                        PROPERTIES_FILE,
+                        format!("`render.config.resolution`: expected [width, height], got {r}"),
+                    ));
                     None
                 }
             }
@@ -137,7 +140,10 @@ impl<'a> Expect<'a> {
                 Some(s) => match s.as_u64().and_then(|n| u32::try_from(n).ok()) {
                     Some(n) => Some((n, n)),
                     None => {
-                        problems.push(Problem::new(PROPERTIES_FILE, format!("`render.config.size`: expected a whole number, got {s}")));
+                        problems.push(Problem::new(
+                            PROPERTIES_FILE,
+                            format!("`render.config.size`: expected a whole number, got {s}"),
+                        ));
                         None
                     }
                 },
@@ -175,10 +181,13 @@ fn properties_agree(ix: &DatasetIndex, problems: &mut Vec<Problem>) {
     let datapoints = ix.datapoints().count();
     let unsampled = sampling.iter().filter(|n| !folders.contains(*n)).count();
     match ix.props["size"].as_u64() {
-        None => problems.push(Problem::new(PROPERTIES_FILE, format!("`size`: expected a whole number, got {}", ix.props["size"]))),
+        None => problems
+            .push(Problem::new(PROPERTIES_FILE, format!("`size`: expected a whole number, got {}", ix.props["size"]))),
         Some(size) if size as usize != datapoints + unsampled => problems.push(Problem::new(
             PROPERTIES_FILE,
-            format!("`size` is {size} but the dataset has {datapoints} datapoint folders and {unsampled} sampling failures"),
+            format!(
+                "`size` is {size} but the dataset has {datapoints} datapoint folders and {unsampled} sampling failures"
+            ),
         )),
         Some(_) => {}
     }
@@ -207,7 +216,10 @@ fn properties_agree(ix: &DatasetIndex, problems: &mut Vec<Problem>) {
             for n in m.keys() {
                 known.insert(n);
                 if !folders.contains(n.as_str()) {
-                    problems.push(Problem::new(PROPERTIES_FILE, format!("`{section}.stats.{key}` names `{n}`, which has no folder")));
+                    problems.push(Problem::new(
+                        PROPERTIES_FILE,
+                        format!("`{section}.stats.{key}` names `{n}`, which has no folder"),
+                    ));
                 }
             }
         }
@@ -215,7 +227,10 @@ fn properties_agree(ix: &DatasetIndex, problems: &mut Vec<Problem>) {
     for f in &ix.folders {
         if ix.template_of(f).is_none() {
             let ts = ix.templates.join("`, `");
-            problems.push(Problem::new(f.as_str(), format!("not a datapoint: the name starts with none of the templates `{ts}`")));
+            problems.push(Problem::new(
+                f.as_str(),
+                format!("not a datapoint: the name starts with none of the templates `{ts}`"),
+            ));
         } else if leased && !known.contains(f.as_str()) {
             problems.push(Problem::new(f.as_str(), "an orphan: no list or stats of dataset_properties.json names it"));
         }
@@ -310,7 +325,10 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
     let stats_name = format!("{n}_sim_stats.json");
     if present.contains(&stats_name) {
         let p = path_of(&stats_name);
-        match std::fs::read_to_string(&p).map_err(|e| e.to_string()).and_then(|t| serde_json::from_str::<Value>(&t).map_err(|e| e.to_string())) {
+        match std::fs::read_to_string(&p)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str::<Value>(&t).map_err(|e| e.to_string()))
+        {
             Ok(v) => {
                 check_stats_flags(e, name, &v, &rel(&stats_name), problems);
                 out.sim_stats = Some(v);
@@ -328,13 +346,25 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
             None
         };
         if present.contains(&seg) {
-            check_labels(e, &path_of(&seg), &rel(&seg), mesh.as_ref().map(|m| (m.positions.len(), obj.as_str())), panels.as_ref(), problems);
+            check_labels(
+                e,
+                &path_of(&seg),
+                &rel(&seg),
+                mesh.as_ref().map(|m| (m.positions.len(), obj.as_str())),
+                panels.as_ref(),
+                problems,
+            );
         }
         if tag == "sim" {
             out.sim_mesh = mesh;
         }
     }
-    for f in [layout::pattern_png(n), format!("{n}_camera_front.png"), format!("{n}_camera_back.png"), format!("{n}_camera1.png")] {
+    for f in [
+        layout::pattern_png(n),
+        format!("{n}_camera_front.png"),
+        format!("{n}_camera_back.png"),
+        format!("{n}_camera1.png"),
+    ] {
         if present.contains(&f) {
             let size = if f.contains("_camera") { e.render_size } else { None };
             if let Err(m) = check_png(&path_of(&f), size) {
@@ -395,7 +425,8 @@ fn check_obj(path: &Path, rel: &str, stats: Option<&Value>, problems: &mut Vec<P
     }
     let unused = used.iter().filter(|u| !**u).count();
     if unused > 0 {
-        problems.push(Problem::new(rel, format!("{unused} of {} vertices are in no face (truncated?)", m.positions.len())));
+        problems
+            .push(Problem::new(rel, format!("{unused} of {} vertices are in no face (truncated?)", m.positions.len())));
     }
     if let Some(s) = stats {
         for (key, got) in [("vertices", m.positions.len()), ("triangles", m.triangles.len())] {
@@ -426,9 +457,8 @@ fn check_labels(
     let mut unknown: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, l) in text.lines().enumerate() {
         count += 1;
-        let ok = l == "stitch"
-            || (l == "None" && e.ix.origin == Origin::Original)
-            || panels.is_none_or(|p| p.contains(l));
+        let ok =
+            l == "stitch" || (l == "None" && e.ix.origin == Origin::Original) || panels.is_none_or(|p| p.contains(l));
         if !ok {
             unknown.entry(l).or_insert(i + 1);
         }
@@ -478,7 +508,12 @@ pub fn report_text(r: &ValidateReport, dir: &Path) -> String {
     }
     let what = if r.deep { "deep-checked" } else { "checked" };
     if r.problems.is_empty() {
-        s.push_str(&format!("{}: {} datapoints {what} in {:.2} s: no problems\n", dir.display(), r.datapoints, r.seconds));
+        s.push_str(&format!(
+            "{}: {} datapoints {what} in {:.2} s: no problems\n",
+            dir.display(),
+            r.datapoints,
+            r.seconds
+        ));
     } else {
         s.push_str(&format!(
             "{}: {} datapoints {what} in {:.2} s: {} problems\n",

@@ -23,7 +23,8 @@ struct CheckBody {
 
 impl CheckBody {
     fn new(body: Body, floor: bool) -> Result<Self, String> {
-        let collider = MeshCollider::new(&body.positions, &body.triangles).map_err(|e| format!("{}: {e}", body.name))?;
+        let collider =
+            MeshCollider::new(&body.positions, &body.triangles).map_err(|e| format!("{}: {e}", body.name))?;
         let collider = if floor { collider.with_floor() } else { collider };
         let edges = gf_geom::unique_edges(&body.triangles);
         Ok(Self { body, collider, edges })
@@ -74,7 +75,10 @@ impl DeepContext {
             Some(b) => b,
             None => {
                 let record = e.ix.root.join(name).join(layout::body_json(name));
-                match body::load_record(&record).map_err(|e| e.to_string()).and_then(|b| CheckBody::new(b, self.cfg.floor)) {
+                match body::load_record(&record)
+                    .map_err(|e| e.to_string())
+                    .and_then(|b| CheckBody::new(b, self.cfg.floor))
+                {
                     Ok(b) => {
                         own = b;
                         &own
