@@ -96,8 +96,15 @@ fn per_garment(props: &Value, section: &str, key: &str) -> Vec<f64> {
     props[section]["stats"][key].as_object().map(|m| m.values().filter_map(Value::as_f64).collect()).unwrap_or_default()
 }
 
-/// Parameter values of one spec: name -> (range, values).
-fn spec_parameters(path: &Path) -> Result<Vec<(String, Option<(f64, f64)>, Vec<f64>)>, String> {
+/// One parameter of a spec: its name, range (when given) and sampled values.
+struct ParameterValues {
+    name: String,
+    range: Option<(f64, f64)>,
+    values: Vec<f64>,
+}
+
+/// The parameters of one spec.
+fn spec_parameters(path: &Path) -> Result<Vec<ParameterValues>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     let v: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
     let Some(params) = v["parameters"].as_object() else { return Ok(Vec::new()) };
@@ -112,7 +119,7 @@ fn spec_parameters(path: &Path) -> Result<Vec<(String, Option<(f64, f64)>, Vec<f
                 Value::Array(a) => a.iter().filter_map(Value::as_f64).collect(),
                 x => x.as_f64().into_iter().collect(),
             };
-            (name.clone(), range, values)
+            ParameterValues { name: name.clone(), range, values }
         })
         .collect())
 }
@@ -231,7 +238,7 @@ pub fn stats(dir: &Path, out: &Path) -> Result<StatsReport, CommandError> {
                 continue;
             }
         };
-        for (name, range, values) in ps {
+        for ParameterValues { name, range, values } in ps {
             let Some((lo, hi)) = range else { continue };
             let h = params.entry((t.to_owned(), name)).or_insert_with(|| Histogram::new(lo, hi, BINS));
             for v in values {
