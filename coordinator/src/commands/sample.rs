@@ -63,26 +63,6 @@ pub fn write_drawing(
     write_atomic(&dir.join(png), &bytes, false)
 }
 
-/// Refuse to touch a folder that already holds something: sampling never overwrites data.
-fn check_output(output: &Path) -> Result<(), CommandError> {
-    match std::fs::read_dir(output) {
-        Ok(mut rd) => {
-            if rd.next().is_some() {
-                return Err(CommandError::input(format!(
-                    "{}: output folder exists and is not empty",
-                    output.display()
-                )));
-            }
-            Ok(())
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => {
-            Err(CommandError::input(format!("{}: output exists and is not a folder", output.display())))
-        }
-        Err(e) => Err(CommandError::io(output, e)),
-    }
-}
-
 struct Outcome {
     name: String,
     ok: bool,
@@ -95,26 +75,9 @@ pub fn sample_dataset(
     output: &Path,
 ) -> Result<SampleReport, CommandError> {
     let start = Instant::now();
-    check_output(output)?;
-    let folder = output
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .ok_or_else(|| CommandError::input(format!("{}: not a folder path", output.display())))?;
-    let parent = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| CommandError::io(parent, e))?;
-    let scratch = parent.join(format!(".{folder}.partial-{}", std::process::id()));
-    let result = build(templates, opts, &scratch, &folder, start);
-    let outcomes = match result {
-        Ok(o) => o,
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&scratch);
-            return Err(e);
-        }
-    };
-    if output.exists() {
-        std::fs::remove_dir(output).map_err(|e| CommandError::io(output, e))?;
-    }
-    std::fs::rename(&scratch, output).map_err(|e| CommandError::io(output, e))?;
+    let outcomes = crate::dataset::scratch::build_in_place(output, |scratch, folder| {
+        build(templates, opts, scratch, folder, start)
+    })?;
     let failures: Vec<String> = outcomes.iter().filter(|o| !o.ok).map(|o| o.name.clone()).collect();
     Ok(SampleReport {
         output: output.to_owned(),

@@ -5,3 +5,4 @@ pub mod atomic;
 pub mod index;
 pub mod layout;
 pub mod properties;
+pub mod scratch;

@@ -246,9 +246,7 @@ pub fn merge(inputs: &[&Path], output: &Path) -> Result<MergeReport, CommandErro
     if inputs.len() < 2 {
         return Err(CommandError::input("merge needs at least two datasets"));
     }
-    if output.exists() && std::fs::read_dir(output).map_err(|e| CommandError::io(output, e))?.next().is_some() {
-        return Err(CommandError::input(format!("{}: output folder exists and is not empty", output.display())));
-    }
+    crate::dataset::scratch::check_output(output)?;
     let indices = inputs.iter().map(|p| DatasetIndex::open(p)).collect::<Result<Vec<_>, _>>()?;
     for ix in &indices[1..] {
         if ix.stages != indices[0].stages {
@@ -263,27 +261,7 @@ pub fn merge(inputs: &[&Path], output: &Path) -> Result<MergeReport, CommandErro
         }
     }
     check_unique(&indices)?;
-    let out_name = output
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .ok_or_else(|| CommandError::input(format!("{}: not a folder path", output.display())))?;
-    let parent = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| CommandError::io(parent, e))?;
-    let scratch = parent.join(format!(".{out_name}.partial-{}", std::process::id()));
-    let result = build(&indices, &scratch, &out_name);
-    match result {
-        Ok(r) => {
-            if output.exists() {
-                std::fs::remove_dir(output).map_err(|e| CommandError::io(output, e))?;
-            }
-            std::fs::rename(&scratch, output).map_err(|e| CommandError::io(output, e))?;
-            Ok(r)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&scratch);
-            Err(e)
-        }
-    }
+    crate::dataset::scratch::build_in_place(output, |scratch, name| build(&indices, scratch, name))
 }
 
 fn build(indices: &[DatasetIndex], dir: &Path, out_name: &str) -> Result<MergeReport, CommandError> {
