@@ -47,7 +47,12 @@ impl Drawing {
     /// PNG bytes (8-bit RGB, fast deflate).
     pub fn to_png(&self) -> Option<Vec<u8>> {
         let pm = self.rasterise()?;
-        let rgb: Vec<u8> = pm.data().chunks_exact(4).flat_map(|px| [px[0], px[1], px[2]]).collect();
+        // RGBA to RGB by fixed-size copies: collecting a `flat_map` of pixels was a fifth of `garmentfarm
+        // sample`'s whole-process time.
+        let mut rgb = vec![0u8; pm.data().len() / 4 * 3];
+        for (o, px) in rgb.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
+            o.copy_from_slice(&px[..3]);
+        }
         let mut out = Vec::with_capacity(rgb.len() / 8);
         {
             let mut enc = png::Encoder::new(&mut out, pm.width(), pm.height());

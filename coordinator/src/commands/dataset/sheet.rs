@@ -153,7 +153,10 @@ pub fn sheet(dir: &Path, opts: &SheetOptions, output: &Path) -> Result<SheetRepo
             let colour = if failures.contains_key(name) { [190, 20, 20] } else { [20, 20, 20] };
             gf_pattern::draw::draw_text(&mut pm, name, x as f64, (y + t + LABEL_PX - 6) as f64, colour, 20);
         }
-        let rgb: Vec<u8> = pm.data().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        let mut rgb = vec![0u8; pm.data().len() / 4 * 3];
+        for (o, px) in rgb.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
+            o.copy_from_slice(&px[..3]);
+        }
         let img = gf_render::RgbImage { width: pm.width(), height: pm.height(), pixels: rgb };
         let bytes = img.to_png().map_err(|e| CommandError::Other(anyhow::anyhow!("{e}")))?;
         let path = page_path(output, i);
