@@ -306,6 +306,27 @@ fn validate_reads_the_original_2021_layout() {
     assert!(!ps.iter().any(|p| p.path.starts_with("renders")));
 }
 
+#[test]
+fn deep_checks_of_a_2021_dataset_need_its_body_and_compare_the_flags() {
+    let (t, d) = copy_of(base());
+    as_2021(&d);
+    // The properties name the body by file only: without --body the deep checks refuse, naming the field.
+    let err = validate(&d, &ValidateOptions { deep: true, body: None }).unwrap_err().to_string();
+    assert!(err.contains("dataset_properties.json") && err.contains("`body`"), "{err}");
+    let body = t.path().join("body.obj");
+    assert_eq!(garmentfarm(&["body", "-o", s(&body)]), 0);
+    let opts = ValidateOptions { deep: true, body: Some(body.clone()) };
+    let r = validate(&d, &opts).unwrap();
+    assert!(r.problems.is_empty(), "{:#?}", r.problems);
+    // A contact flag the saved mesh does not show is reported.
+    let mut p = read_json(&d.join("dataset_properties.json"));
+    let n = names(&d)[1].clone();
+    p["sim"]["stats"]["fails"]["intersect_self"] = json!([n]);
+    write_props(&d, &p);
+    let ps = validate(&d, &opts).unwrap().problems;
+    assert!(ps.iter().any(|x| x.path == format!("{n}/{n}_sim.obj") && x.problem.contains("intersect_self")), "{ps:#?}");
+}
+
 /// A dataset of designs only (fast): 6 templates x 20.
 fn designs() -> &'static Path {
     static D: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
