@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// A real run (sample, drape, scan, render) of two skirt templates at a coarse mesh, made once per test
-/// binary; tests copy it before changing anything.
+/// binary in the target's scratch folder (the previous run's copy is removed first); tests copy it before
+/// changing anything.
 fn run_dataset(seed: u64) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gf-dataset-tools-{}-{seed}", std::process::id()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("dataset-tools-{seed}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = json!({
