@@ -380,6 +380,13 @@ fn split_is_deterministic_stratified_and_covers_every_clean_garment_once() {
         assert_eq!(count(&va), (n * 0.1).round() as usize, "{t}");
         assert_eq!(count(&te), (n * 0.2).round() as usize, "{t}");
     }
+    // Entries name the folder as it is called on disk, also after a rename.
+    let moved = out.join("designs_v2");
+    std::fs::rename(&d, &moved).unwrap();
+    let m = out.join("m.json");
+    assert_eq!(garmentfarm(&["dataset", "split", s(&moved), "--seed", "7", "-o", s(&m)]), 0);
+    assert!(read_split(&m).0.iter().all(|e| e.starts_with("designs_v2/")));
+    std::fs::rename(&moved, &d).unwrap();
     let f = split("7", "f.json", &["--include-failed"]);
     let (tr, va, te) = read_split(&f);
     assert_eq!(tr.len() + va.len() + te.len(), ns.len());

@@ -1,9 +1,9 @@
 //! `garmentfarm dataset split`: training / validation / test lists in the form NeuralTailor's loader reads
 //! (`data_split_on_full_dataset.json`: `{"test": [...], "training": [...], "validation": [...]}`, each entry
-//! `<dataset folder>/<datapoint>`). Stratified by template: each template's garments are split by the same
-//! fractions. A garment's place in its template's order is the SHA-256 of the seed and its name, so the split
-//! is the same for the same seed on any machine and a garment's side does not depend on the other garments'
-//! names. Failed garments are left out unless asked for.
+//! `<dataset folder>/<datapoint>`, the folder as named on disk). Stratified by template: each template's
+//! garments are split by the same fractions. A garment's place in its template's order is the SHA-256 of the
+//! seed and its name, so the split is the same for the same seed on any machine and a garment's side does not
+//! depend on the other garments' names. Failed garments are left out unless asked for.
 
 use crate::dataset::atomic::write_atomic;
 use crate::dataset::index::DatasetIndex;
@@ -59,7 +59,12 @@ pub fn split(dir: &Path, opts: &SplitOptions) -> Result<Split, CommandError> {
         )));
     }
     let ix = DatasetIndex::open(dir)?;
-    let folder = ix.folder_name();
+    // The folder's name on disk, which the loaders join to their datasets path (`data_folder` in the
+    // properties goes stale when a folder is renamed).
+    let folder = std::fs::canonicalize(dir)
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| ix.folder_name());
     let failures = ix.failures();
     let mut by_template: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
     let mut out = Split::default();
