@@ -253,6 +253,39 @@ fn deep_checks_find_a_mesh_moved_into_the_body() {
     assert_eq!(garmentfarm(&["dataset", "validate", s(&d), "--deep"]), 1);
 }
 
+#[test]
+fn deep_checks_find_seams_stretched_beyond_the_threshold() {
+    let (_t, d) = copy_of(base());
+    let a = &names(&d)[1];
+    let p = d.join(a).join(format!("{a}_sim.obj"));
+    // Six times the size about the garment's middle: every edge six times as long, past the 5x threshold.
+    let text = std::fs::read_to_string(&p).unwrap();
+    let vs: Vec<Vec<f64>> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|r| r.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let mid: Vec<f64> = (0..3).map(|k| vs.iter().map(|v| v[k]).sum::<f64>() / vs.len() as f64).collect();
+    let scaled: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(r) => {
+                let c: Vec<f64> = r.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                let s: Vec<String> = (0..3).map(|k| (mid[k] + 6.0 * (c[k] - mid[k])).to_string()).collect();
+                format!("v {}\n", s.join(" "))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&p, scaled).unwrap();
+    let deep = validate(&d, &ValidateOptions { deep: true, body: None }).unwrap().problems;
+    assert!(
+        deep.iter().any(|x| x.path == format!("{a}/{a}_sim.obj") && x.problem.contains("`seam_open` measured")),
+        "{deep:#?}"
+    );
+    assert!(deep.iter().any(|x| x.problem.contains("`measures.seam_max_stretch`")), "{deep:#?}");
+}
+
 /// A dataset as the original 2021 code lays it out (SPEC B.11): no `farm` section and no stats files, the
 /// 2021 keys, `resolution` in the render config, a plain scan failure list, `None` labels, `renders/`.
 fn as_2021(d: &Path) {

@@ -241,6 +241,8 @@ fn properties_agree(ix: &DatasetIndex, problems: &mut Vec<Problem>) {
 pub(super) struct DatapointFiles {
     pub sim_mesh: Option<ObjMesh>,
     pub sim_stats: Option<Value>,
+    /// Per vertex of the sim mesh: labelled `stitch` (a seam vertex), when the labels matched the mesh.
+    pub sim_stitch: Option<Vec<bool>>,
 }
 
 /// Check one datapoint folder; returns what the deep checks need (none when its spec is unreadable).
@@ -314,7 +316,7 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
     } else {
         None
     };
-    let mut out = DatapointFiles { sim_mesh: None, sim_stats: None };
+    let mut out = DatapointFiles { sim_mesh: None, sim_stats: None, sim_stitch: None };
     if present.contains(&layout::body_json(n)) {
         let p = path_of(&layout::body_json(n));
         if let Err(err) = crate::commands::body::from_record(&p) {
@@ -346,7 +348,7 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
             None
         };
         if present.contains(&seg) {
-            check_labels(
+            let stitch = check_labels(
                 e,
                 &path_of(&seg),
                 &rel(&seg),
@@ -354,6 +356,9 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
                 panels.as_ref(),
                 problems,
             );
+            if tag == "sim" {
+                out.sim_stitch = stitch;
+            }
         }
         if tag == "sim" {
             out.sim_mesh = mesh;
@@ -441,6 +446,7 @@ fn check_obj(path: &Path, rel: &str, stats: Option<&Value>, problems: &mut Vec<P
 }
 
 /// One label per vertex of the mesh, each a panel of the spec or `stitch` (`None` too in 2021 datasets).
+/// Returns which vertices are `stitch` when there is one label per vertex.
 fn check_labels(
     e: &Expect,
     path: &Path,
@@ -448,24 +454,31 @@ fn check_labels(
     mesh: Option<(usize, &str)>,
     panels: Option<&BTreeSet<String>>,
     problems: &mut Vec<Problem>,
-) {
+) -> Option<Vec<bool>> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
-        Err(err) => return problems.push(Problem::new(rel, format!("cannot be read: {err}"))),
+        Err(err) => {
+            problems.push(Problem::new(rel, format!("cannot be read: {err}")));
+            return None;
+        }
     };
+    let mut stitch = Vec::new();
     let mut count = 0usize;
     let mut unknown: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, l) in text.lines().enumerate() {
         count += 1;
+        stitch.push(l == "stitch");
         let ok =
             l == "stitch" || (l == "None" && e.ix.origin == Origin::Original) || panels.is_none_or(|p| p.contains(l));
         if !ok {
             unknown.entry(l).or_insert(i + 1);
         }
     }
+    let mut matched = mesh.is_some();
     if let Some((vertices, obj)) = mesh {
         if count != vertices {
             problems.push(Problem::new(rel, format!("{count} labels for the {vertices} vertices of {obj}")));
+            matched = false;
         }
     }
     for (label, line) in unknown {
@@ -474,6 +487,7 @@ fn check_labels(
             format!("line {line}: label `{label}` is neither a panel of specification.json nor `stitch`"),
         ));
     }
+    matched.then_some(stitch)
 }
 
 /// A PNG: signature, an IHDR of the expected size (when given), and the IEND chunk at the end (not truncated).

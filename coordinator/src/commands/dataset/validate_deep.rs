@@ -1,11 +1,12 @@
 //! `validate --deep`: measure every saved drape again on its body (`gf_sim::quality::contact_measures`: the
 //! body and self intersections, which depend only on where the cloth ended) and compare with what the
-//! datapoint's stats file and the failure lists recorded. Sliding off, rest and seams need the solver's
-//! history, which a saved mesh does not keep, so they are not measured again.
+//! datapoint's stats file and the failure lists recorded; and the stretch of the cloth at the seams (the
+//! `vt` lines are the rest shape, the `stitch` labels the seam vertices). Sliding off, rest and open seam
+//! pairs need the solver's history, which a saved mesh does not keep, so they are not measured again.
 
 use super::validate::{DatapointFiles, Expect, Problem};
 use crate::commands::body::{self, Body};
-use crate::dataset::index::DatasetIndex;
+use crate::dataset::index::{DatasetIndex, Origin};
 use crate::dataset::layout::{self, PROPERTIES_FILE};
 use crate::CommandError;
 use gf_sim::body_collider::MeshCollider;
@@ -92,6 +93,22 @@ impl DeepContext {
         let mut m = Measures::default();
         contact_measures(&mesh.positions, &tris, &b.collider, &b.body.positions, &b.edges, th.deep_cm, &mut m);
         let failures = contact_failures(&m, th);
+        // Only our meshes carry the pattern coordinates as `vt` (Maya's are Qualoth's own UVs).
+        let ours = e.ix.origin == Origin::Farm;
+        let stretch = files.sim_stitch.as_deref().filter(|_| ours).and_then(|s| seam_max_stretch(mesh, s));
+        if let Some(st) = stretch {
+            m.seam_max_stretch = st;
+            let listed = e.failures.get(name).is_some_and(|f| f.contains("seam_open"));
+            if st > th.seam_stretch && !listed {
+                problems.push(Problem::new(
+                    rel.as_str(),
+                    format!(
+                        "deep: `seam_open` measured on the saved mesh (seam_max_stretch = {st} > {}) but not in `sim.stats.fails`",
+                        th.seam_stretch
+                    ),
+                ));
+            }
+        }
         if let Some(stats) = &files.sim_stats {
             let recorded = &stats["measures"];
             let again = [
@@ -101,6 +118,7 @@ impl DeepContext {
                 ("deepest_cm", m.deepest_cm),
                 ("self_hits", m.self_hits as f64),
             ];
+            let again = again.into_iter().chain(stretch.map(|_| ("seam_max_stretch", m.seam_max_stretch)));
             for (key, value) in again {
                 match recorded[key].as_f64() {
                     // The saved positions are the solver's to the last bit (shortest round-trip decimals).
@@ -138,4 +156,27 @@ impl DeepContext {
             }
         }
     }
+}
+
+/// Largest stretch (3D length over pattern length) of the edges of triangles with a seam vertex, as
+/// `gf_sim::quality` measures it: a triangle's `vt` corners are its garment vertices (pattern coordinates in
+/// cm), its `v` corners the welded nodes; a garment vertex is on a seam exactly when its node is `stitch`.
+/// None when the mesh has no texture coordinates on its faces.
+fn seam_max_stretch(mesh: &crate::commands::garment_obj::ObjMesh, stitch: &[bool]) -> Option<f64> {
+    let mut worst: f64 = 0.0;
+    for t in &mesh.triangles {
+        let vt = t.vt?;
+        if !t.v.iter().any(|&v| stitch[v as usize]) {
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (k, (k + 1) % 3);
+            let rest = (mesh.texcoords[vt[a] as usize] - mesh.texcoords[vt[b] as usize]).length();
+            let now = (mesh.positions[t.v[a] as usize] - mesh.positions[t.v[b] as usize]).length();
+            if rest > 0.0 {
+                worst = worst.max(now / rest);
+            }
+        }
+    }
+    Some(worst)
 }
