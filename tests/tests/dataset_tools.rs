@@ -225,24 +225,40 @@ fn a_missing_properties_file_is_a_problem_naming_it() {
     assert_eq!(garmentfarm(&["dataset", "validate", s(&d), "--json"]), 1);
 }
 
+/// Rewrite the `v` lines of an OBJ through `f` (given all positions, returns the new one of vertex i).
+fn map_vertices(path: &Path, f: impl Fn(&[[f64; 3]], usize) -> [f64; 3]) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let vs: Vec<[f64; 3]> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|r| {
+            let c: Vec<f64> = r.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [c[0], c[1], c[2]]
+        })
+        .collect();
+    let mut i = 0;
+    let out: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("v ") {
+                let [x, y, z] = f(&vs, i);
+                i += 1;
+                format!("v {x} {y} {z}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    std::fs::write(path, out).unwrap();
+}
+
 #[test]
 fn deep_checks_find_a_mesh_moved_into_the_body() {
     let (_t, d) = copy_of(base());
     let a = &names(&d)[0];
     let p = d.join(a).join(format!("{a}_sim.obj"));
     // Pull every vertex halfway to the body's axis: the file still parses, so only the deep checks see it.
-    let text: String = std::fs::read_to_string(&p)
-        .unwrap()
-        .lines()
-        .map(|l| match l.strip_prefix("v ") {
-            Some(rest) => {
-                let c: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap()).collect();
-                format!("v {} {} {}\n", c[0] * 0.5, c[1], c[2] * 0.5)
-            }
-            None => format!("{l}\n"),
-        })
-        .collect();
-    std::fs::write(&p, text).unwrap();
+    map_vertices(&p, |vs, i| [vs[i][0] * 0.5, vs[i][1], vs[i][2] * 0.5]);
     assert!(problems(&d).is_empty(), "{:#?}", problems(&d));
     let deep = validate(&d, &ValidateOptions { deep: true, body: None }).unwrap().problems;
     assert!(
@@ -259,25 +275,10 @@ fn deep_checks_find_seams_stretched_beyond_the_threshold() {
     let a = &names(&d)[1];
     let p = d.join(a).join(format!("{a}_sim.obj"));
     // Six times the size about the garment's middle: every edge six times as long, past the 5x threshold.
-    let text = std::fs::read_to_string(&p).unwrap();
-    let vs: Vec<Vec<f64>> = text
-        .lines()
-        .filter_map(|l| l.strip_prefix("v "))
-        .map(|r| r.split_whitespace().map(|x| x.parse().unwrap()).collect())
-        .collect();
-    let mid: Vec<f64> = (0..3).map(|k| vs.iter().map(|v| v[k]).sum::<f64>() / vs.len() as f64).collect();
-    let scaled: String = text
-        .lines()
-        .map(|l| match l.strip_prefix("v ") {
-            Some(r) => {
-                let c: Vec<f64> = r.split_whitespace().map(|x| x.parse().unwrap()).collect();
-                let s: Vec<String> = (0..3).map(|k| (mid[k] + 6.0 * (c[k] - mid[k])).to_string()).collect();
-                format!("v {}\n", s.join(" "))
-            }
-            None => format!("{l}\n"),
-        })
-        .collect();
-    std::fs::write(&p, scaled).unwrap();
+    map_vertices(&p, |vs, i| {
+        let mid = |k: usize| vs.iter().map(|v| v[k]).sum::<f64>() / vs.len() as f64;
+        [0, 1, 2].map(|k| mid(k) + 6.0 * (vs[i][k] - mid(k)))
+    });
     let deep = validate(&d, &ValidateOptions { deep: true, body: None }).unwrap().problems;
     assert!(
         deep.iter().any(|x| x.path == format!("{a}/{a}_sim.obj") && x.problem.contains("`seam_open` measured")),
