@@ -49,6 +49,102 @@ pub enum Command {
     Worker(crate::cli_farm::WorkerArgs),
     /// Progress of a farm run: per stage done / leased / failed / dead, throughput, ETA.
     Status(crate::cli_farm::StatusArgs),
+    /// Tools for a finished dataset: validate, stats, split, merge, sheet.
+    #[command(subcommand)]
+    Dataset(DatasetCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum DatasetCommand {
+    /// Check that a dataset is intact: every datapoint complete and parseable, and the properties agreeing
+    /// with the folders. Exit 1 with the list of problems.
+    Validate(ValidateArgs),
+    /// Training / validation / test lists (NeuralTailor's `data_split_on_full_dataset.json` form), stratified
+    /// by template; failed garments are left out unless --include-failed.
+    Split(SplitArgs),
+    /// One dataset from several runs: hard links where possible, copies otherwise; names must stay unique.
+    Merge(MergeArgs),
+    /// Contact sheets of the front renders with their names (failed garments' names in red).
+    Sheet(SheetArgs),
+    /// A report (Markdown and HTML, PNG plots) of what the dataset holds: templates, failures, times,
+    /// vertex counts, parameter values, fabrics and bodies.
+    Stats(StatsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Report folder (created): `report.md`, `report.html`, `plots/`.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct SheetArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Only this template's garments.
+    #[arg(long)]
+    pub template: Option<String>,
+    /// Only garments with this failure flag (`slid_off`, `intersect_self`, `scan_imitation`, `dead`, ...).
+    #[arg(long)]
+    pub flag: Option<String>,
+    /// Garments per page; pages after the first are `SHEET_2.png`, `SHEET_3.png`, ...
+    #[arg(long, default_value_t = 48)]
+    pub per_page: usize,
+    /// Size of each picture (px).
+    #[arg(long, default_value_t = 200)]
+    pub thumb: u32,
+    /// Output PNG (the first page).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct SplitArgs {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Fraction of each template's garments for validation.
+    #[arg(long, default_value_t = 0.1)]
+    pub valid: f64,
+    /// Fraction of each template's garments for testing.
+    #[arg(long, default_value_t = 0.1)]
+    pub test: f64,
+    /// Seed of the split: the same seed gives the same split.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Keep the garments listed as failures.
+    #[arg(long)]
+    pub include_failed: bool,
+    /// Output split file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Dataset folders to merge (two or more).
+    #[arg(required = true, num_args = 2..)]
+    pub inputs: Vec<PathBuf>,
+    /// Output dataset folder (must not exist, or be empty).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// Dataset folder (ours, or the original 2021 layout).
+    pub dir: PathBuf,
+    /// Also measure every drape again on its body and compare with the recorded measures and flags.
+    #[arg(long)]
+    pub deep: bool,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Body OBJ the garments were draped on, for --deep on a dataset draped on an OBJ.
+    #[arg(long)]
+    pub body: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -200,6 +296,20 @@ pub enum BenchCommand {
     Scan(BenchStageArgs),
     /// Front + back renders: seconds per garment (synthetic 10k / 40k faces and any OBJs given), 1 and 2 threads.
     Render(BenchStageArgs),
+    /// `dataset validate` (not deep): datapoints per minute over DIR's datapoints hard-linked to --count.
+    Validate(BenchValidateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchValidateArgs {
+    /// A finished dataset that validates clean; its datapoints are copied (hard links) to make the set.
+    pub dir: PathBuf,
+    /// Datapoints in the measured set.
+    #[arg(long, default_value_t = 2000)]
+    pub count: usize,
+    /// Runs (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
 }
 
 #[derive(Debug, Args)]

@@ -50,7 +50,12 @@ impl Drawing {
     /// PNG bytes (8-bit RGB, fast deflate).
     pub fn to_png(&self) -> Option<Vec<u8>> {
         let pm = self.rasterise()?;
-        let rgb: Vec<u8> = pm.data().chunks_exact(4).flat_map(|px| [px[0], px[1], px[2]]).collect();
+        // RGBA to RGB by fixed-size copies: collecting a `flat_map` of pixels was a fifth of `garmentfarm
+        // sample`'s whole-process time.
+        let mut rgb = vec![0u8; pm.data().len() / 4 * 3];
+        for (o, px) in rgb.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
+            o.copy_from_slice(&px[..3]);
+        }
         let mut out = Vec::with_capacity(rgb.len() / 8);
         {
             let mut enc = png::Encoder::new(&mut out, pm.width(), pm.height());
@@ -65,8 +70,9 @@ impl Drawing {
     }
 }
 
-/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20).
-fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
+/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20). Public for
+/// the other pictures with text (the dataset contact sheets), so there is one bundled font and one text routine.
+pub fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
     let size = if size_px >= 24 { RasterHeight::Size24 } else { RasterHeight::Size20 };
     let h = size.val() as f64;
     let (w, ph) = (pm.width() as i64, pm.height() as i64);
