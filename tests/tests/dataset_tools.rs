@@ -510,8 +510,17 @@ fn sheet_draws_every_front_render_with_its_name_page_by_page() {
         });
         assert!(coloured, "cell {k} shows a red garment");
     }
-    let text = (0..270).any(|x| (46..h1).any(|y| px(&p1, w1, 6 + x, y)[0] < 60));
-    assert!(text, "names are written under the pictures");
+    // Names in black (clean) or red (failed) under the pictures of every cell.
+    for k in 0..3 {
+        let x0 = 6 + k * (270 + 6);
+        let text = (0..270).any(|x| {
+            (46..h1).any(|y| {
+                let [r, g, b] = px(&p1, w1, x0 + x, y);
+                r < 60 || (r > 150 && g < 90 && b < 90)
+            })
+        });
+        assert!(text, "cell {k}: its name is written under the picture");
+    }
     assert_eq!(px(&p2, w2, cell(1) + 20, 26), [210, 210, 210], "the missing render is a grey cell");
     // The same dataset gives the same bytes.
     let again = t.path().join("again.png");
