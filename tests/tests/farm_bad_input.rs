@@ -403,3 +403,40 @@ fn a_dataset_with_another_runs_database_is_refused() {
     assert_eq!(code, 2);
     assert_eq!(dataset_tree(&b).unwrap(), before, "nothing in the dataset changed");
 }
+
+#[test]
+fn a_staged_artifact_corrupted_or_truncated_before_completion_is_detected_and_never_lands() {
+    let s = Served::start_with(None, 600.0);
+    let mut c = s.client(Some(TOKEN));
+    let t = lease(&s, &mut c, "w1").task.unwrap();
+    let name = format!("{}_sim.obj", t.garment);
+    let staged = FarmPaths::new(&s.dataset(), None)
+        .staging()
+        .join(&t.garment)
+        .join(&t.stage)
+        .join(t.attempt.to_string())
+        .join(&name);
+    let landed = s.dataset().join(&t.garment).join(&name);
+    let complete = |c: &mut FarmClient, up: pb::Artifact| {
+        let done = pb::CompleteRequest {
+            task: Some(t.clone()),
+            worker_id: "w1".into(),
+            artifacts: vec![up],
+            stats_json: "{}".into(),
+        };
+        s.rt.block_on(c.complete(done))
+    };
+    for damage in [b"bad!".as_slice(), b"ab".as_slice()] {
+        let up = upload(&s, &mut c, &t, &name, 4, vec![b"good".to_vec()]).unwrap().artifact.unwrap();
+        // The disk changes the staged bytes (same size, then truncated) between upload and completion.
+        std::fs::write(&staged, damage).unwrap();
+        let e = complete(&mut c, up).expect_err("a damaged artifact is refused");
+        assert_eq!(e.code(), Code::InvalidArgument);
+        assert!(e.message().contains("does not match the manifest"), "{}", e.message());
+        assert!(!landed.exists(), "nothing reaches the dataset");
+    }
+    // The attempt keeps its lease: a fresh upload completes it.
+    let up = upload(&s, &mut c, &t, &name, 4, vec![b"good".to_vec()]).unwrap().artifact.unwrap();
+    assert!(!complete(&mut c, up).unwrap().into_inner().duplicate);
+    assert_eq!(std::fs::read(&landed).unwrap(), b"good");
+}
