@@ -72,6 +72,10 @@ pub enum EdgeShape {
 /// polynomial speed-squared pieces to far below 1e-9 relative on any real edge.
 const ARC_TABLE: usize = 256;
 
+/// 3-point Gauss-Legendre nodes on [-1, 1] and their weights (exact for polynomials up to degree 5).
+const GAUSS3: [(f64, f64); 3] =
+    [(-0.774_596_669_241_483_4, 5.0 / 9.0), (0.0, 8.0 / 9.0), (0.774_596_669_241_483_4, 5.0 / 9.0)];
+
 fn relative(s: Vec2, d: Vec2, c: Vec2) -> Vec2 {
     s + d * c.x + perp(d) * c.y
 }
@@ -166,15 +170,13 @@ impl EdgeShape {
 
     /// Cumulative arc length at t = k / ARC_TABLE (Beziers only).
     fn arc_table(&self) -> Vec<f64> {
-        const G: [(f64, f64); 3] =
-            [(-0.774_596_669_241_483_4, 5.0 / 9.0), (0.0, 8.0 / 9.0), (0.774_596_669_241_483_4, 5.0 / 9.0)];
         let mut out = Vec::with_capacity(ARC_TABLE + 1);
         out.push(0.0);
         let h = 1.0 / ARC_TABLE as f64;
         let mut acc = 0.0;
         for k in 0..ARC_TABLE {
             let mid = (k as f64 + 0.5) * h;
-            acc += G.iter().map(|&(x, w)| w * self.derivative(mid + x * h / 2.0).length()).sum::<f64>() * h / 2.0;
+            acc += GAUSS3.iter().map(|&(x, w)| w * self.derivative(mid + x * h / 2.0).length()).sum::<f64>() * h / 2.0;
             out.push(acc);
         }
         out
@@ -227,9 +229,8 @@ impl EdgeShape {
             EdgeShape::Line { s, e } => cross2(s, e) / 2.0,
             EdgeShape::Quad { s, c, e } => (2.0 * cross2(s, c) + 2.0 * cross2(c, e) + cross2(s, e)) / 6.0,
             EdgeShape::Cubic { .. } => {
-                const G: [(f64, f64); 3] =
-                    [(-0.774_596_669_241_483_4, 5.0 / 9.0), (0.0, 8.0 / 9.0), (0.774_596_669_241_483_4, 5.0 / 9.0)];
-                G.iter()
+                GAUSS3
+                    .iter()
                     .map(|&(x, w)| {
                         let t = 0.5 + x / 2.0;
                         w * cross2(self.point(t), self.derivative(t))

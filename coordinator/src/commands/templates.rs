@@ -20,22 +20,40 @@ pub struct Template {
     pub svg_scale: f64,
 }
 
-fn from_text(name: String, file_name: String, origin: String, text: &str) -> Result<Template, CommandError> {
-    let (mut spec, _) = load_spec_str(text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
-    // Sampling starts from the default state; a template saved with other values is restored first.
-    spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+/// A template from a loaded spec. Sampling starts from the default state, so a template saved with other
+/// values is restored first (`restore`); a finished design keeps its values.
+pub fn from_spec(
+    name: String,
+    file_name: String,
+    origin: String,
+    mut spec: Spec,
+    restore: bool,
+) -> Result<Template, CommandError> {
+    if restore {
+        spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    }
     let svg_scale = gf_pattern::draw::svg_scale(&spec);
     Ok(Template { name, file_name, origin, spec, svg_scale })
+}
+
+/// Parse `text` (errors name `origin` and the JSON path).
+pub fn parse(origin: &str, text: &str) -> Result<Spec, CommandError> {
+    load_spec_str(text).map(|(spec, _)| spec).map_err(|e| CommandError::input(format!("{origin}: {e}")))
+}
+
+fn from_text(name: String, file_name: String, origin: String, text: &str) -> Result<Template, CommandError> {
+    let spec = parse(&origin, text)?;
+    from_spec(name, file_name, origin, spec, true)
 }
 
 /// Load a template file (errors name the file and the JSON path; exit code 2).
 pub fn load_file(path: &Path) -> Result<Template, CommandError> {
     let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
     let origin = path.display().to_string();
-    let (spec, _) = gf_pattern::load_spec_str(&text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+    let spec = parse(&origin, &text)?;
     let name = gf_pattern::spec_name(path, &spec);
     let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| name.clone());
-    from_text(name, file_name, origin, &text)
+    from_spec(name, file_name, origin, spec, true)
 }
 
 /// All built-in templates, in file-name order.

@@ -313,12 +313,8 @@ pub fn template_from_text(
     text: &str,
     fixed: bool,
 ) -> Result<Template, CommandError> {
-    let (mut spec, _) = gf_pattern::load_spec_str(text).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
-    if !fixed {
-        spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
-    }
-    let svg_scale = gf_pattern::draw::svg_scale(&spec);
-    Ok(Template { name: name.to_owned(), file_name: file_name.to_owned(), origin: origin.to_owned(), spec, svg_scale })
+    let spec = templates::parse(origin, text)?;
+    templates::from_spec(name.to_owned(), file_name.to_owned(), origin.to_owned(), spec, !fixed)
 }
 
 fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<TemplateEntry>, CommandError> {
