@@ -124,3 +124,56 @@ fn garmentcode_specs_with_our_body_or_bad_entries_are_refused_before_anything_ru
         assert!(err.contains(want) && err.contains("c.json"), "{cfg}: {err}");
     }
 }
+
+/// The arms that GarmentCode's lower-body panels pass through: on `mean_all` (A-pose) they are the hands and
+/// the arms below the armpits, apart from the torso; nothing of the torso, the legs or the shoulders is an arm.
+/// Our own body stands in a T-pose: its arms are level with the shoulders and nothing below them is an arm.
+#[test]
+fn arms_apart_from_the_torso_are_found_on_an_a_pose_body_only() {
+    let body = garmentfarm::commands::body::load(Some(&mean_all())).unwrap();
+    let arm = gf_sim::body_collider::arm_vertices(&body.positions, &body.triangles);
+    let n = arm.len() as f64;
+    let count = arm.iter().filter(|a| **a).count() as f64;
+    let (lo, hi) = body.positions.iter().fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.y), h.max(p.y)));
+    let height = hi - lo;
+    let mut right = (f64::MIN, 0usize);
+    let mut left = (f64::MAX, 0usize);
+    for (v, p) in body.positions.iter().enumerate() {
+        if p.x > right.0 {
+            right = (p.x, v);
+        }
+        if p.x < left.0 {
+            left = (p.x, v);
+        }
+        // The middle of the body (torso and legs within 12 cm of its axis), its head and its feet are never arms.
+        if p.x.abs() < 12.0 || p.y > lo + 0.85 * height || p.y < lo + 0.3 * height {
+            assert!(!arm[v], "vertex {v} at {p:?} is not on an arm");
+        }
+    }
+    assert!(arm[right.1] && arm[left.1], "the outermost points (the hands) are on the arms");
+    // The collider lets lower-body cloth through the arms only: a point just off the hand touches the body
+    // only with the arms; one just off the hips touches it either way.
+    use gf_sim::collider::Collider;
+    let collider = gf_sim::body_collider::MeshCollider::new(&body.positions, &body.triangles).unwrap();
+    assert!(collider.has_separate_arms());
+    let off_hand = body.positions[right.1] + gf_sim::math::Vec3::X * 0.2;
+    assert!(collider.proximity(off_hand, 1.0).is_some() && collider.proximity_without_arms(off_hand, 1.0).is_none());
+    let hip = body
+        .positions
+        .iter()
+        .filter(|p| (p.y - 0.52 * height - lo).abs() < 1.0 && p.x < 25.0)
+        .max_by(|a, b| a.x.total_cmp(&b.x));
+    let off_hip = *hip.unwrap() + gf_sim::math::Vec3::X * 0.2;
+    assert!(collider.proximity(off_hip, 1.0).is_some() && collider.proximity_without_arms(off_hip, 1.0).is_some());
+    // Both arms, each 4-15 % of the body's vertices (its hands are finely meshed).
+    let sides = [arm.iter().zip(&body.positions).filter(|(a, p)| **a && p.x > 0.0).count() as f64, 0.0];
+    let sides = [sides[0], count - sides[0]];
+    for s in sides {
+        assert!((0.04..0.15).contains(&(s / n)), "arm fractions {:?} of {n}", sides.map(|s| s / n));
+    }
+    let ours = garmentfarm::commands::body::load(None).unwrap();
+    let arm = gf_sim::body_collider::arm_vertices(&ours.positions, &ours.triangles);
+    let (lo, hi) = ours.positions.iter().fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.y), h.max(p.y)));
+    let below_shoulders = arm.iter().zip(&ours.positions).filter(|(a, p)| **a && p.y < lo + 0.7 * (hi - lo)).count();
+    assert_eq!(below_shoulders, 0, "a T-pose body has no arm below its shoulders");
+}

@@ -74,6 +74,8 @@ fn check_node_budget(spec: &Spec, counts: &[Vec<usize>], opts: &AssemblyOptions)
 #[derive(Debug, Clone)]
 pub struct PanelMesh {
     pub name: String,
+    /// The spec panel's GarmentCode label (`body`, `leg`, `arm`), if any.
+    pub label: Option<String>,
     pub first_vertex: usize,
     pub vertex_count: usize,
     /// The first `boundary_count` vertices of the panel form its outline, in loop order.
@@ -191,6 +193,7 @@ pub fn assemble(spec: &Spec, opts: &AssemblyOptions) -> Result<Garment, MeshErro
         g.edge_vertices.push(edge_vertices);
         g.panels.push(PanelMesh {
             name: panel.name.clone(),
+            label: panel.label.clone(),
             first_vertex: base,
             vertex_count: tri.vertices.len(),
             boundary_count: nb,

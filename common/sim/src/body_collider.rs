@@ -23,6 +23,10 @@ pub struct MeshCollider {
     room: Vec<bool>,
     /// The floor the body stands on (the plane y = height), if any.
     floor: Option<f64>,
+    /// The body without its arms (see [`arm_vertices`]), when it has arms apart from the torso.
+    without_arms: Option<MeshSdf>,
+    /// Per corner: on an arm.
+    corner_arm: Vec<bool>,
 }
 
 impl MeshCollider {
@@ -58,7 +62,37 @@ impl MeshCollider {
             .map(|e| e.map(|v| corner_of[v as usize]))
             .filter(|e| e[0] != u32::MAX && e[1] != u32::MAX && e[0] != e[1])
             .collect();
-        Ok(Self { sdf, corners, corner_edges, room, floor: None })
+        let arm = arm_vertices(positions, triangles);
+        let corner_arm = arm.iter().zip(&room).filter(|(_, r)| **r).map(|(a, _)| *a).collect();
+        // A triangle with a corner off the arm stays: the hole is cut inside the arm, clear of the torso.
+        let armless: Vec<[u32; 3]> =
+            triangles.iter().filter(|t| !t.iter().all(|&v| arm[v as usize])).copied().collect();
+        let without_arms = (armless.len() < triangles.len())
+            .then(|| Bvh::from_slices(positions, &armless).map(MeshSdf::new_lenient))
+            .transpose()?;
+        Ok(Self { sdf, corners, corner_edges, room, floor: None, without_arms, corner_arm })
+    }
+
+    /// Whether the body has arms apart from its torso, which cloth may be let through.
+    pub fn has_separate_arms(&self) -> bool {
+        self.without_arms.is_some()
+    }
+
+    /// Nearest surface of `sdf` (or the floor) within `max_distance`.
+    fn proximity_in(&self, sdf: &MeshSdf, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        // Search deeper than asked so that nodes far inside the body are always found (and pushed out).
+        let body = sdf.signed_distance(p, max_distance.max(DEEP_SEARCH_CM)).and_then(|s| {
+            let normal =
+                if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
+            (s.distance < max_distance).then_some(Proximity { distance: s.distance, normal })
+        });
+        // The union of two solids: the nearer surface (the smaller signed distance) constrains.
+        let floor =
+            self.floor.map(|h| Proximity { distance: p.y - h, normal: Vec3::Y }).filter(|f| f.distance < max_distance);
+        match (body, floor) {
+            (Some(b), Some(f)) => Some(if f.distance < b.distance { f } else { b }),
+            (b, f) => b.or(f),
+        }
     }
 
     /// The body standing on a floor: the plane through its lowest point (long hems and trouser legs rest
@@ -97,19 +131,15 @@ impl MeshCollider {
 
 impl Collider for MeshCollider {
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
-        // Search deeper than asked so that nodes far inside the body are always found (and pushed out).
-        let body = self.sdf.signed_distance(p, max_distance.max(DEEP_SEARCH_CM)).and_then(|s| {
-            let normal =
-                if s.gradient.is_finite() && s.gradient.length_squared() > 0.5 { s.gradient } else { s.pseudonormal };
-            (s.distance < max_distance).then_some(Proximity { distance: s.distance, normal })
-        });
-        // The union of two solids: the nearer surface (the smaller signed distance) constrains.
-        let floor =
-            self.floor.map(|h| Proximity { distance: p.y - h, normal: Vec3::Y }).filter(|f| f.distance < max_distance);
-        match (body, floor) {
-            (Some(b), Some(f)) => Some(if f.distance < b.distance { f } else { b }),
-            (b, f) => b.or(f),
-        }
+        self.proximity_in(&self.sdf, p, max_distance)
+    }
+
+    fn proximity_without_arms(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        self.proximity_in(self.without_arms.as_ref().unwrap_or(&self.sdf), p, max_distance)
+    }
+
+    fn corner_on_arm(&self, c: usize) -> bool {
+        self.corner_arm.get(c).copied().unwrap_or(false)
     }
 
     fn corners(&self) -> &[(Vec3, Vec3)] {
@@ -119,4 +149,128 @@ impl Collider for MeshCollider {
     fn corner_edges(&self) -> &[[u32; 2]] {
         &self.corner_edges
     }
+}
+
+/// Height (cm) of the horizontal sections [`arm_vertices`] cuts the body into.
+const SECTION_CM: f64 = 0.5;
+
+/// The vertices of a body's arms where they hang apart from the torso, as in an A-pose: below the armpits
+/// (and on the hands) a horizontal section of the body falls into separate loops, the torso's around the
+/// body's middle line and one per arm beside it; below the crotch, a leg's loop is the innermost one on its
+/// side and the arm's lies outside it. Above the armpits (the shoulders) nothing is an arm. Of these loops
+/// only the ones connected to the hands (the outermost points) count: an ear also makes a loop of its own.
+/// A T-pose body's arms are level with the shoulders, so it has (almost) no arm vertices.
+pub fn arm_vertices(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<bool> {
+    let candidate = apart_from_the_middle(positions, triangles);
+    let mut neighbours = vec![Vec::new(); positions.len()];
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            if candidate[a] && candidate[b] {
+                neighbours[a].push(b);
+                neighbours[b].push(a);
+            }
+        }
+    }
+    let by_x = |a: &usize, b: &usize| positions[*a].x.total_cmp(&positions[*b].x);
+    let hands = [(0..positions.len()).min_by(by_x), (0..positions.len()).max_by(by_x)];
+    let mut arm = vec![false; positions.len()];
+    let mut stack: Vec<usize> = hands.into_iter().flatten().filter(|&v| candidate[v]).collect();
+    while let Some(v) = stack.pop() {
+        if !std::mem::replace(&mut arm[v], true) {
+            stack.extend(neighbours[v].iter().copied().filter(|&u| !arm[u]));
+        }
+    }
+    arm
+}
+
+/// Vertices in section loops apart from the torso's and the legs' (see [`arm_vertices`]).
+fn apart_from_the_middle(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<bool> {
+    let mut arm = vec![false; positions.len()];
+    let (lo, hi) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (xl, xh) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.x), h.max(p.x)));
+    if !(hi > lo) {
+        return arm;
+    }
+    let middle = 0.5 * (xl + xh);
+    let sections = ((hi - lo) / SECTION_CM).ceil() as usize + 1;
+    // Vertices by section (nearest section height).
+    let mut by_section: Vec<Vec<u32>> = vec![Vec::new(); sections];
+    for (v, p) in positions.iter().enumerate() {
+        let k = (((p.y - lo) / SECTION_CM).round() as usize).min(sections - 1);
+        by_section[k].push(v as u32);
+    }
+    for (k, verts) in by_section.iter().enumerate() {
+        if verts.is_empty() {
+            continue;
+        }
+        let loops = section_intervals(positions, triangles, lo + k as f64 * SECTION_CM);
+        let on_arm = arm_intervals(&loops, middle);
+        for &v in verts {
+            let x = positions[v as usize].x;
+            // The interval holding the vertex, or the nearest one.
+            let nearest = loops
+                .iter()
+                .enumerate()
+                .map(|(i, &[a, b])| {
+                    (
+                        i,
+                        if x < a {
+                            a - x
+                        } else if x > b {
+                            x - b
+                        } else {
+                            0.0
+                        },
+                    )
+                })
+                .min_by(|p, q| p.1.total_cmp(&q.1));
+            if let Some((i, _)) = nearest {
+                arm[v as usize] = on_arm[i];
+            }
+        }
+    }
+    arm
+}
+
+/// The x extents of the body's section by the plane at height `y`: the merged x ranges of the triangles'
+/// cuts, sorted (one interval per loop of the section, unless loops overlap in x).
+fn section_intervals(positions: &[Vec3], triangles: &[[u32; 3]], y: f64) -> Vec<[f64; 2]> {
+    let mut cuts: Vec<[f64; 2]> = triangles
+        .iter()
+        .filter_map(|t| {
+            let p = t.map(|v| positions[v as usize]);
+            let mut xs = (0..3).filter_map(|i| {
+                let (a, b) = (p[i], p[(i + 1) % 3]);
+                ((a.y - y) * (b.y - y) <= 0.0 && a.y != b.y).then(|| a.x + (b.x - a.x) * (y - a.y) / (b.y - a.y))
+            });
+            let first = xs.next()?;
+            let (l, h) = xs.fold((first, first), |(l, h), x| (l.min(x), h.max(x)));
+            Some([l, h])
+        })
+        .collect();
+    cuts.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut merged: Vec<[f64; 2]> = Vec::new();
+    for c in cuts {
+        match merged.last_mut() {
+            Some(last) if c[0] <= last[1] => last[1] = last[1].max(c[1]),
+            _ => merged.push(c),
+        }
+    }
+    merged
+}
+
+/// Which of a section's sorted intervals are arms: with a loop across the middle line (the torso, the neck,
+/// the head) every other loop is; without one (the legs) all but the innermost on each side are.
+fn arm_intervals(loops: &[[f64; 2]], middle: f64) -> Vec<bool> {
+    let across = loops.iter().any(|&[a, b]| a <= middle && middle <= b);
+    let innermost_left = loops.iter().rposition(|&[_, b]| b < middle);
+    let innermost_right = loops.iter().position(|&[a, _]| a > middle);
+    (0..loops.len())
+        .map(|i| {
+            let [a, b] = loops[i];
+            let crosses = a <= middle && middle <= b;
+            !crosses && (across || (Some(i) != innermost_left && Some(i) != innermost_right))
+        })
+        .collect()
 }

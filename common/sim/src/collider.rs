@@ -16,6 +16,26 @@ pub trait Collider: Sync {
     /// The surface near `p`, if it is closer than `max_distance` (or `p` is inside).
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity>;
 
+    /// [`Collider::proximity`] as if the body had no arms (for cloth that passes through them, see
+    /// [`crate::model::Model::ignores_arms`]). Colliders without arms answer as `proximity`.
+    fn proximity_without_arms(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        self.proximity(p, max_distance)
+    }
+
+    /// The proximity that node `i` of `m` sees: with or without the arms.
+    fn proximity_of(&self, m: &crate::model::Model, i: usize, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        if m.ignores_arms[i] {
+            self.proximity_without_arms(p, max_distance)
+        } else {
+            self.proximity(p, max_distance)
+        }
+    }
+
+    /// Whether corner `c` (an index into [`Collider::corners`]) lies on an arm.
+    fn corner_on_arm(&self, _c: usize) -> bool {
+        false
+    }
+
     /// Corners of a faceted surface with their outward normals: points that can poke through the cloth
     /// between its nodes. Smooth analytic colliders have none.
     fn corners(&self) -> &[(Vec3, Vec3)] {

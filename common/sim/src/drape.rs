@@ -168,6 +168,9 @@ pub fn drape_observed(
         }
     }
     log.sewing_gap_cm = gap(&state.x);
+    if tracing::enabled!(tracing::Level::DEBUG) {
+        log_widest_seams(garment, &state.x);
+    }
     // Phase B: gravity on. Pairs that closed are welded into shared nodes; the others keep their springs and
     // are welded as soon as they close (the model is rebuilt then).
     let n_vertices = garment.uv.len();
@@ -273,4 +276,20 @@ pub fn drape_observed(
     let positions = weld.node_positions(&vx);
     log.wall_seconds = start.elapsed().as_secs_f64();
     Ok(Drape { weld, positions, start_positions, log })
+}
+
+/// Debug log of the seams (by their panels) left widest open when sewing ends.
+fn log_widest_seams(garment: &Garment, x: &[Vec3]) {
+    let name = |v: u32| &garment.panels[garment.vertex_panel[v as usize].0].name;
+    let mut widest: Vec<(f64, usize)> = garment
+        .seams
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max), i))
+        .collect();
+    widest.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for &(gap, i) in widest.iter().take(4) {
+        let [a, b] = garment.seams[i].pairs[0];
+        tracing::debug!(seam = i, gap, a = %name(a), b = %name(b), "open seam when sewing ends");
+    }
 }

@@ -34,7 +34,15 @@ pub struct Model {
     /// for a sewing spring its partner with the partner's neighbours (the seam being closed is not a
     /// collision).
     pub self_exclude: Vec<Vec<u32>>,
+    /// Per node: it ignores the body's arms ([`crate::collider::Collider::proximity_without_arms`]). Nodes of
+    /// GarmentCode's lower-body panels (label `leg`: skirts, trousers) do, as in GarmentCodeData's simulator:
+    /// their panels are placed around the hips with the A-pose hands between front and back, and the side
+    /// seams must close through them.
+    pub ignores_arms: Vec<bool>,
 }
+
+/// GarmentCode's panel label of lower-body panels, whose cloth passes through the arms.
+pub const LOWER_BODY_LABEL: &str = "leg";
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -133,6 +141,11 @@ impl Model {
         let spring_blocks =
             springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
         let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
+        let mut ignores_arms = vec![true; n];
+        for (v, &node) in weld.node_of_vertex.iter().enumerate() {
+            let panel = &g.panels[g.vertex_panel[v].0];
+            ignores_arms[node as usize] &= panel.label.as_deref() == Some(LOWER_BODY_LABEL);
+        }
         Ok(Self {
             n,
             node_of_vertex: weld.node_of_vertex.clone(),
@@ -149,6 +162,7 @@ impl Model {
             neighbours,
             self_exclude,
             edges,
+            ignores_arms,
         })
     }
 }

@@ -149,3 +149,33 @@ fn cloth_pressed_onto_the_underside_of_a_sphere_does_not_sink_in() {
         assert!(closest > 0.3 * cfg.thickness_cm, "step {k}: a node {closest} cm from the ball");
     }
 }
+
+/// A ball that is all arm: lower-body cloth passes through it.
+struct ArmBall(Sphere);
+
+impl Collider for ArmBall {
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<crate::collider::Proximity> {
+        self.0.proximity(p, max_distance)
+    }
+
+    fn proximity_without_arms(&self, _: Vec3, _: f64) -> Option<crate::collider::Proximity> {
+        None
+    }
+}
+
+#[test]
+fn lower_body_cloth_passes_through_the_arms_and_other_cloth_does_not() {
+    let ball = ArmBall(Sphere { centre: Vec3::new(0.0, -10.0, 0.0), radius: 6.0 });
+    let cfg = SimConfig::default();
+    let lowest = |s: &State| s.x.iter().map(|x| x.y).fold(f64::INFINITY, f64::min);
+    let mut g = sheet(20.0, 0.0, 2.0);
+    // A top's panel (GarmentCode's label `body`) is held by the ball.
+    g.panels[0].label = Some("body".into());
+    let held = run(&g, &ball, &cfg, 40);
+    assert!(lowest(&held) > -20.0, "held on the ball: lowest node at {}", lowest(&held));
+    // A skirt's panel (`leg`) falls through it as if it were not there.
+    g.panels[0].label = Some(crate::model::LOWER_BODY_LABEL.into());
+    let through = run(&g, &ball, &cfg, 40);
+    let free = run(&g, &NoCollider, &cfg, 40);
+    assert_eq!(through.x, free.x, "the arms do not touch lower-body cloth");
+}

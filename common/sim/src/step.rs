@@ -237,7 +237,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             if ws.outside[i] >= reach {
                 return None;
             }
-            let pr = collider.proximity(x, reach)?;
+            let pr = collider.proximity_of(m, i, x, reach)?;
             let vn_pred = vg.dot(pr.normal).min(vj.dot(pr.normal));
             if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
                 return None;
@@ -319,7 +319,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         ws.outside[i] -= v.length() * h;
         kinetic += 0.5 * m.mass[i] * v.length_squared();
     }
-    project_out(state, collider, p.thickness, &mut ws.outside);
+    project_out(m, state, collider, p.thickness, &mut ws.outside);
     // During the motion only corners that poke through are pushed, to a quarter of the thickness: a full
     // push every step would ratchet tight cloth along the body.
     push_off_body_corners(m, state, collider, p.thickness, 0.25 * p.thickness, ws);
@@ -330,16 +330,26 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
 
 /// Where each sewing spring's pull goes around the body ([`sewing_detour`]; `None` keeps the straight pull).
 fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64) -> Vec<Option<Vec3>> {
-    m.springs.par_iter().map(|s| sewing_detour(x[s[0] as usize], x[s[1] as usize], collider, thickness)).collect()
+    m.springs
+        .par_iter()
+        .map(|s| {
+            let without_arms = s.iter().all(|&i| m.ignores_arms[i as usize]);
+            sewing_detour(x[s[0] as usize], x[s[1] as usize], collider, without_arms, thickness)
+        })
+        .collect()
 }
 
 /// For a sewn pair `a`, `b` whose midpoint lies within the thickness of the body (or inside it), the straight
 /// pull would press both ends into the body: the two sides of an armpit, pulled across the arm root, wrap
 /// onto its front and back and never meet. Both ends are then pulled to the surface point nearest the
 /// midpoint, lifted out to twice the thickness, so they meet around the body.
-fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, thickness: f64) -> Option<Vec3> {
+fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, without_arms: bool, thickness: f64) -> Option<Vec3> {
     let mid = (a + b) * 0.5;
-    let pr = collider.proximity(mid, thickness)?;
+    let pr = if without_arms {
+        collider.proximity_without_arms(mid, thickness)?
+    } else {
+        collider.proximity(mid, thickness)?
+    };
     (pr.distance < thickness).then(|| mid + pr.normal * (2.0 * thickness - pr.distance))
 }
 
@@ -365,15 +375,24 @@ fn push_off_body_corners(
     let reach = thickness + 1.0;
     let pushes: Vec<Option<(u32, [f64; 3], Vec3)>> = corners
         .par_iter()
-        .map(|&(c, nrm)| {
+        .enumerate()
+        .map(|(k, &(c, nrm))| {
             let hit = bvh.closest_point(c, reach)?;
             let s = (hit.point - c).dot(nrm);
             if s >= clearance {
                 return None;
             }
+            let without_arms = triangle_ignores_arms(m, hit.triangle);
+            if without_arms && collider.corner_on_arm(k) {
+                return None;
+            }
             // Only cloth on this side of the body: the cloth point must be in the band of a surface facing
             // the corner's way (or across a crease, as in an armpit), not on the far side of a thin part.
-            let pr = collider.proximity(hit.point, reach)?;
+            let pr = if without_arms {
+                collider.proximity_without_arms(hit.point, reach)?
+            } else {
+                collider.proximity(hit.point, reach)?
+            };
             if pr.normal.dot(nrm) < -0.2 {
                 return None;
             }
@@ -391,16 +410,17 @@ const OUTSIDE_LOOK_CM: f64 = 3.0;
 /// prediction saw) is projected back to half the thickness outside, and its inward velocity removed.
 /// `outside` holds lower bounds on the nodes' signed distances: nodes known outside are skipped, the others'
 /// bounds are refreshed.
-fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64, outside: &mut [f64]) {
+fn project_out(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, outside: &mut [f64]) {
     let fixes: Vec<Option<(Vec3, Vec3)>> = state
         .x
         .par_iter()
         .zip(outside.par_iter_mut())
-        .map(|(x, bound)| {
+        .enumerate()
+        .map(|(i, (x, bound))| {
             if *bound >= 0.0 {
                 return None;
             }
-            let Some(pr) = collider.proximity(*x, OUTSIDE_LOOK_CM) else {
+            let Some(pr) = collider.proximity_of(m, i, *x, OUTSIDE_LOOK_CM) else {
                 *bound = OUTSIDE_LOOK_CM;
                 return None;
             };
@@ -429,7 +449,7 @@ fn project_out(state: &mut State, collider: &dyn Collider, thickness: f64, outsi
 /// millimetres of motion at most).
 pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, thickness: f64, ws: &mut Workspace) {
     for _ in 0..10 {
-        project_out(state, collider, thickness, &mut ws.outside);
+        project_out(m, state, collider, thickness, &mut ws.outside);
         let corners = push_off_body_corners(m, state, collider, thickness, thickness, ws);
         if corners + push_off_body_edges(m, state, collider, thickness, ws) == 0 {
             break;
@@ -498,6 +518,10 @@ fn push_off_body_edges(
         .map(|&[a, b]| {
             let ((pa, na), (pb, nb)) = (corners[a as usize], corners[b as usize]);
             let hit = bvh.ray_closest(&Ray { origin: pa, dir: pb - pa, t_min: 0.0, t_max: 1.0 })?;
+            let on_arm = collider.corner_on_arm(a as usize) || collider.corner_on_arm(b as usize);
+            if on_arm && triangle_ignores_arms(m, hit.triangle) {
+                return None;
+            }
             let q = pa + (pb - pa) * hit.t;
             // The end lying outside the cloth: its normal points away from the crossing.
             let (p, n) = if (pa - q).dot(na) > (pb - q).dot(nb) { (pa, na) } else { (pb, nb) };
@@ -506,6 +530,11 @@ fn push_off_body_edges(
         })
         .collect();
     apply_pushes(m, state, pushes.into_iter().flatten(), &mut ws.outside)
+}
+
+/// Whether cloth triangle `t` of `m` passes through the arms (all its nodes do).
+fn triangle_ignores_arms(m: &Model, t: u32) -> bool {
+    m.tris[t as usize].iter().all(|&i| m.ignores_arms[i as usize])
 }
 
 /// The cloth's BVH at positions `x`: refitted when there is one, else built (None if the positions are not
@@ -528,16 +557,16 @@ mod tests {
         let t = 0.3;
         // Ends on opposite sides of the ball, midpoint inside: pulled to just outside the nearest surface point.
         let (a, b) = (Vec3::new(-3.0, 2.0, 10.5), Vec3::new(3.0, 2.0, -10.5));
-        let target = sewing_detour(a, b, &ball, t).expect("a detour");
+        let target = sewing_detour(a, b, &ball, false, t).expect("a detour");
         let dir = Vec3::new(0.0, 1.0, 0.0);
         assert!((target - dir * (10.0 + 2.0 * t)).length() < 1e-9, "target {target:?}");
         // Ends whose straight path stays clear of the body: no detour.
         let (a, b) = (Vec3::new(-3.0, 12.0, 1.0), Vec3::new(3.0, 12.0, -1.0));
-        assert_eq!(sewing_detour(a, b, &ball, t), None);
+        assert_eq!(sewing_detour(a, b, &ball, false, t), None);
         // A closing pair lying on the surface: its midpoint dips into the thickness band, so it is pulled to
         // twice the thickness out, never into the ball.
         let (a, b) = (Vec3::new(3.0, 9.85, 0.0), Vec3::new(-3.0, 9.85, 0.0));
-        let target = sewing_detour(a, b, &ball, t).expect("a detour");
+        let target = sewing_detour(a, b, &ball, false, t).expect("a detour");
         assert!(target.length() > 10.0 + t, "target {target:?}");
     }
 }
