@@ -157,7 +157,8 @@ fn arms_apart_from_the_torso_are_found_on_an_a_pose_body_only() {
     let collider = gf_sim::body_collider::MeshCollider::new(&body.positions, &body.triangles).unwrap();
     assert!(collider.has_separate_arms());
     let off_hand = body.positions[right.1] + gf_sim::math::Vec3::X * 0.2;
-    assert!(collider.proximity(off_hand, 1.0).is_some() && collider.proximity_without_arms(off_hand, 1.0).is_none());
+    let (with, without) = (collider.proximity(off_hand, 1.0), collider.proximity_without_arms(off_hand, 1.0));
+    assert!(with.is_some() && without.is_none(), "off the hand: {with:?} with the arms, {without:?} without");
     let hip = body
         .positions
         .iter()

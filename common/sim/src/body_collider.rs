@@ -184,80 +184,69 @@ pub fn arm_vertices(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<bool> {
     arm
 }
 
-/// Vertices in section loops apart from the torso's and the legs' (see [`arm_vertices`]).
+/// Vertices that may be on an arm (see [`arm_vertices`]): every triangle cut by a section is on its loop's
+/// side; a vertex is a candidate unless a triangle of it was cut on the torso's or a leg's loop (vertices of
+/// small triangles between two sections, as on the fingertips, are candidates: the flood from the hands
+/// decides).
 fn apart_from_the_middle(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<bool> {
-    let mut arm = vec![false; positions.len()];
+    let mut candidate = vec![true; positions.len()];
     let (lo, hi) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     let (xl, xh) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.x), h.max(p.x)));
     if !(hi > lo) {
-        return arm;
+        return vec![false; positions.len()];
     }
     let middle = 0.5 * (xl + xh);
     let sections = ((hi - lo) / SECTION_CM).ceil() as usize + 1;
-    // Vertices by section (nearest section height).
-    let mut by_section: Vec<Vec<u32>> = vec![Vec::new(); sections];
-    for (v, p) in positions.iter().enumerate() {
-        let k = (((p.y - lo) / SECTION_CM).round() as usize).min(sections - 1);
-        by_section[k].push(v as u32);
-    }
-    for (k, verts) in by_section.iter().enumerate() {
-        if verts.is_empty() {
-            continue;
+    // The triangles spanning each section's height.
+    let mut spanning: Vec<Vec<usize>> = vec![Vec::new(); sections];
+    for (t, tri) in triangles.iter().enumerate() {
+        let ys = tri.map(|v| (positions[v as usize].y - lo) / SECTION_CM);
+        let (a, b) =
+            (ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        for list in &mut spanning[(a.ceil() as usize).min(sections)..(b.floor() as usize + 1).min(sections)] {
+            list.push(t);
         }
-        let loops = section_intervals(positions, triangles, lo + k as f64 * SECTION_CM);
+    }
+    for (k, tris) in spanning.iter().enumerate() {
+        let (cuts, loops) = section(positions, triangles, tris, lo + k as f64 * SECTION_CM);
         let on_arm = arm_intervals(&loops, middle);
-        for &v in verts {
-            let x = positions[v as usize].x;
-            // The interval holding the vertex, or the nearest one.
-            let nearest = loops
-                .iter()
-                .enumerate()
-                .map(|(i, &[a, b])| {
-                    (
-                        i,
-                        if x < a {
-                            a - x
-                        } else if x > b {
-                            x - b
-                        } else {
-                            0.0
-                        },
-                    )
-                })
-                .min_by(|p, q| p.1.total_cmp(&q.1));
-            if let Some((i, _)) = nearest {
-                arm[v as usize] = on_arm[i];
+        for (t, l) in cuts {
+            if !on_arm[l] {
+                triangles[t].iter().for_each(|&v| candidate[v as usize] = false);
             }
         }
     }
-    arm
+    candidate
 }
 
-/// The x extents of the body's section by the plane at height `y`: the merged x ranges of the triangles'
-/// cuts, sorted (one interval per loop of the section, unless loops overlap in x).
-fn section_intervals(positions: &[Vec3], triangles: &[[u32; 3]], y: f64) -> Vec<[f64; 2]> {
-    let mut cuts: Vec<[f64; 2]> = triangles
+/// The body's section by the plane at height `y` (`near`: the triangles spanning it): the triangles it cuts, each with the index of its loop's
+/// interval, and those intervals (the merged x ranges of the cuts, sorted: one per loop of the section,
+/// unless loops overlap in x).
+fn section(positions: &[Vec3], triangles: &[[u32; 3]], near: &[usize], y: f64) -> (Vec<(usize, usize)>, Vec<[f64; 2]>) {
+    let mut cuts: Vec<(usize, [f64; 2])> = near
         .iter()
-        .filter_map(|t| {
-            let p = t.map(|v| positions[v as usize]);
+        .filter_map(|&t| {
+            let p = triangles[t].map(|v| positions[v as usize]);
             let mut xs = (0..3).filter_map(|i| {
                 let (a, b) = (p[i], p[(i + 1) % 3]);
                 ((a.y - y) * (b.y - y) <= 0.0 && a.y != b.y).then(|| a.x + (b.x - a.x) * (y - a.y) / (b.y - a.y))
             });
             let first = xs.next()?;
             let (l, h) = xs.fold((first, first), |(l, h), x| (l.min(x), h.max(x)));
-            Some([l, h])
+            Some((t, [l, h]))
         })
         .collect();
-    cuts.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let mut merged: Vec<[f64; 2]> = Vec::new();
-    for c in cuts {
-        match merged.last_mut() {
+    cuts.sort_by(|a, b| a.1[0].total_cmp(&b.1[0]));
+    let mut loops: Vec<[f64; 2]> = Vec::new();
+    let mut of_cut = Vec::with_capacity(cuts.len());
+    for &(t, c) in &cuts {
+        match loops.last_mut() {
             Some(last) if c[0] <= last[1] => last[1] = last[1].max(c[1]),
-            _ => merged.push(c),
+            _ => loops.push(c),
         }
+        of_cut.push((t, loops.len() - 1));
     }
-    merged
+    (of_cut, loops)
 }
 
 /// Which of a section's sorted intervals are arms: with a loop across the middle line (the torso, the neck,
