@@ -114,6 +114,17 @@ pub fn drape_file_observed(
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
+    if let Some(floor) = collider.floor() {
+        let lowest = g.positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+        if lowest < floor {
+            tracing::warn!(
+                spec = %spec_path.display(),
+                below_cm = floor - lowest,
+                "the garment is placed through the floor the body stands on (its cloth there starts crumpled on \
+                 it); GarmentCodeData drapes with no floor: \"floor\": false in the sim config"
+            );
+        }
+    }
     let mut observe = |p: &gf_sim::drape::Progress| {
         progress();
         tracing::debug!(
