@@ -52,6 +52,24 @@ pub enum Command {
     /// Tools for a finished dataset: validate, stats, split, merge, sheet.
     #[command(subcommand)]
     Dataset(DatasetCommand),
+    /// A local web app: design templates with live patterns, drape them, browse datasets.
+    Studio(StudioArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StudioArgs {
+    /// Folder of template JSON files (and body OBJs) to offer beside the built-in templates; read only.
+    #[arg(long)]
+    pub templates: Option<PathBuf>,
+    /// Dataset folder to browse (2021 layout, finished or running); repeat for several. Read only.
+    #[arg(long)]
+    pub dataset: Vec<PathBuf>,
+    /// Address to serve on. Anything but loopback needs --token. Port 0 picks a free port (the URL is logged).
+    #[arg(long, default_value = "127.0.0.1:8731")]
+    pub listen: std::net::SocketAddr,
+    /// Access token: every request must carry it (the page takes it once as `?token=` and keeps a cookie).
+    #[arg(long, env = "GARMENTFARM_STUDIO_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -298,6 +316,21 @@ pub enum BenchCommand {
     Render(BenchStageArgs),
     /// `dataset validate` (not deep): datapoints per minute over DIR's datapoints hard-linked to --count.
     Validate(BenchValidateArgs),
+    /// The studio: pattern redraw round trip per template over HTTP, and dataset page loads on a generated
+    /// tree of --count datapoint folders.
+    Studio(BenchStudioArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchStudioArgs {
+    /// Template files to time (default: the built-in templates).
+    pub templates: Vec<PathBuf>,
+    /// Redraws per template (each with new random values).
+    #[arg(long, default_value_t = 50)]
+    pub repeat: usize,
+    /// Datapoint folders of the generated dataset (0: skip the dataset part).
+    #[arg(long, default_value_t = 100_000)]
+    pub count: usize,
 }
 
 #[derive(Debug, Args)]

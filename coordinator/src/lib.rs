@@ -10,6 +10,7 @@ pub mod commands;
 pub mod dataset;
 pub mod error;
 pub mod farm;
+pub mod studio;
 pub mod terminal;
 
 pub use error::CommandError;
@@ -108,6 +109,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         Command::Bench(BenchCommand::Crash(args)) => crate::commands::bench_farm::crash(&args)?,
         Command::Bench(BenchCommand::Scan(args)) => crate::commands::bench_stages::scan(&args)?,
         Command::Bench(BenchCommand::Render(args)) => crate::commands::bench_stages::render(&args)?,
+        Command::Bench(BenchCommand::Studio(args)) => crate::studio::bench::run(&args)?,
         Command::Bench(BenchCommand::Validate(args)) => {
             crate::commands::dataset::validate_bench::run(&args.dir, args.count, args.repeat)?
         }
@@ -125,6 +127,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         }
         Command::Status(args) => crate::commands::status::run(&args)?,
         Command::Dataset(cmd) => crate::commands::dataset::run(cmd)?,
+        Command::Studio(args) => crate::studio::run(&args)?,
     }
     Ok(())
 }

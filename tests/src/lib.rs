@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests: paths to the reference data and a tolerant JSON comparison.
 
+pub mod cdp;
 pub mod farm_support;
+pub mod studio_support;
 
 use serde_json::Value;
 use std::path::PathBuf;

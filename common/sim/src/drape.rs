@@ -8,6 +8,7 @@ use crate::math::Vec3;
 use crate::model::{Model, ModelError};
 use crate::step::{settle_contacts, step, MaterialParams, State, StepParams, StepReport, Workspace};
 use gf_mesh::{Garment, WeldMap};
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 /// What happened during a drape (all of it is data for the stats file).
@@ -25,6 +26,8 @@ pub struct DrapeLog {
     pub reached_static: bool,
     pub non_finite: bool,
     pub out_of_time: bool,
+    /// The observer asked to stop (a user's cancel): the result is partial and not a drape to keep.
+    pub cancelled: bool,
     pub wall_seconds: f64,
     pub final_kinetic_energy: f64,
     /// Fraction of nodes faster than the static speed at the end.
@@ -90,15 +93,16 @@ pub struct Progress {
 
 /// Sew, weld and drape `garment` around `collider`.
 pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Result<Drape, ModelError> {
-    drape_observed(garment, collider, cfg, &mut |_| {})
+    drape_observed(garment, collider, cfg, &mut |_| ControlFlow::Continue(()))
 }
 
-/// [`drape`] with an observer called after every step.
+/// [`drape`] with an observer called after every step; when it answers `Break`, the drape stops there with
+/// `log.cancelled` set.
 pub fn drape_observed(
     garment: &Garment,
     collider: &dyn Collider,
     cfg: &SimConfig,
-    observer: &mut dyn FnMut(&Progress),
+    observer: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<Drape, ModelError> {
     let start = Instant::now();
     let mut log = DrapeLog::default();
@@ -132,7 +136,7 @@ pub fn drape_observed(
             break;
         }
         let g = gap(&state.x);
-        observer(&Progress {
+        let flow = observer(&Progress {
             sewing: true,
             step: log.sewing_steps,
             measure: g,
@@ -141,6 +145,10 @@ pub fn drape_observed(
             self_contacts: r.self_contacts,
             kinetic: r.kinetic,
         });
+        if flow.is_break() {
+            log.cancelled = true;
+            break;
+        }
         if g < cfg.sewing_close_cm {
             break;
         }
@@ -179,7 +187,7 @@ pub fn drape_observed(
         pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
     let mut p = params(cfg, cfg.gravity);
     let mut calm_steps = 0;
-    while !(log.non_finite || log.out_of_time) {
+    while !(log.non_finite || log.out_of_time || log.cancelled) {
         let weld = WeldMap::from_pairs(n_vertices, pairs.iter().zip(&welded).filter(|(_, w)| **w).map(|(p, _)| *p));
         let springs: Vec<[u32; 2]> = pairs
             .iter()
@@ -216,7 +224,7 @@ pub fn drape_observed(
             }
             let moving = state.v.iter().filter(|v| v.length() > cfg.static_speed).count();
             log.final_moving_fraction = moving as f64 / model.n as f64;
-            observer(&Progress {
+            let flow = observer(&Progress {
                 sewing: false,
                 step: log.steps,
                 measure: log.final_moving_fraction,
@@ -225,6 +233,10 @@ pub fn drape_observed(
                 self_contacts: r.self_contacts,
                 kinetic: r.kinetic,
             });
+            if flow.is_break() {
+                log.cancelled = true;
+                break;
+            }
             let calm = log.final_moving_fraction <= cfg.non_static_fraction && !stiffening;
             calm_steps = if calm { calm_steps + 1 } else { 0 };
             if calm_steps >= cfg.static_steps && log.steps >= cfg.min_steps {
@@ -250,12 +262,12 @@ pub fn drape_observed(
                 }
             }
         }
-        if !rebuild || log.steps >= cfg.max_steps {
+        if (!rebuild || log.steps >= cfg.max_steps) && !log.cancelled {
             settle_contacts(&model, &mut state, collider, cfg.thickness_cm, &mut ws);
         }
         vx = (0..n_vertices).map(|v| state.x[weld.node_of_vertex[v] as usize]).collect();
         vv = (0..n_vertices).map(|v| state.v[weld.node_of_vertex[v] as usize]).collect();
-        if !rebuild || log.steps >= cfg.max_steps {
+        if !rebuild || log.steps >= cfg.max_steps || log.cancelled {
             break;
         }
     }

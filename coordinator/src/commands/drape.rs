@@ -15,6 +15,7 @@ use gf_sim::config::SimConfig;
 use gf_sim::fabric::FabricRecord;
 use gf_sim::quality::{check, Failure};
 use serde_json::json;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 /// Read a sim config (ours or 2021 sim-props); none = defaults.
@@ -52,10 +53,11 @@ pub fn drape_file(
     seed: Option<u64>,
     out_dir: &Path,
 ) -> Result<DrapeSummary, CommandError> {
-    drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|| {})
+    drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|_| ControlFlow::Continue(()))
 }
 
-/// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it).
+/// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it, the studio
+/// streams it); `Break` stops the drape, which is then an error (`cancelled`) and writes no mesh.
 pub fn drape_file_observed(
     spec_path: &Path,
     body: &Body,
@@ -63,7 +65,7 @@ pub fn drape_file_observed(
     flip_seams: &[usize],
     seed: Option<u64>,
     out_dir: &Path,
-    progress: &dyn Fn(),
+    progress: &dyn Fn(&gf_sim::drape::Progress) -> ControlFlow<()>,
 ) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
     body.check_fits(&spec, spec_path)?;
@@ -115,7 +117,6 @@ pub fn drape_file_observed(
         .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
     let mut observe = |p: &gf_sim::drape::Progress| {
-        progress();
         tracing::debug!(
             sewing = p.sewing,
             step = p.step,
@@ -126,6 +127,7 @@ pub fn drape_file_observed(
             kinetic = p.kinetic,
             "drape step"
         );
+        progress(p)
     };
     let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| {
         let gf_sim::model::ModelError::DegenerateTriangle(t) = e;
@@ -136,6 +138,9 @@ pub fn drape_file_observed(
             spec_path.display()
         ))
     })?;
+    if d.log.cancelled {
+        return Err(CommandError::input(format!("{}: the drape was cancelled", spec_path.display())));
+    }
     let body_edges = gf_geom::unique_edges(&body.triangles);
     let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
     let normals = vertex_normals(&g, &d.weld, &d.positions);

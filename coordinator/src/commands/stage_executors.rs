@@ -56,8 +56,11 @@ impl StageExecutor for DrapeExecutor {
                 .map_err(|e| StageFailure::permanent(format!("sim settings: {e}")))?
         };
         let body = task_body(task)?;
-        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], Some(task.seed), scratch, progress)
-            .map_err(failure)?;
+        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], Some(task.seed), scratch, &|_| {
+            progress();
+            std::ops::ControlFlow::Continue(())
+        })
+        .map_err(failure)?;
         let _ = std::fs::remove_file(&spec);
         // The stats file without its wall-clock time (that is `sim_time` in the properties): a dataset is the
         // same bytes however often it was run.
