@@ -438,3 +438,46 @@ fn drape_streams_progress_refuses_a_second_and_cancels() {
     let ev = events(&mut c, job3);
     assert_eq!(ev.last().unwrap()["stage"], json!("done"), "{ev:?}");
 }
+
+#[test]
+fn the_command_logs_its_url_and_serves_the_embedded_page() {
+    use std::io::{BufRead, BufReader};
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_garmentfarm-testbin"))
+        .args(["studio", "--listen", "127.0.0.1:0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let url = line.trim().strip_prefix("studio: serving on ").unwrap_or_else(|| panic!("{line}")).to_owned();
+    let addr: std::net::SocketAddr = url.trim_start_matches("http://").trim_end_matches('/').parse().unwrap();
+    assert!(addr.ip().is_loopback() && addr.port() != 0);
+    let mut c = Client::new(addr).unwrap();
+    let page = c.get("/").unwrap();
+    assert_eq!(page.status, 200);
+    assert!(page.text().contains("<script src=\"/app.js\">"));
+    for asset in ["/app.js", "/viewer.js", "/style.css"] {
+        let r = c.get(asset).unwrap();
+        assert_eq!(r.status, 200, "{asset}");
+        assert!(
+            !r.text().contains("http://") && !r.text().contains("https://"),
+            "{asset} must not load from the network"
+        );
+    }
+    drop(c);
+    // SIGTERM stops it cleanly (exit 0).
+    let st = std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(st.success());
+    let code = child.wait().unwrap();
+    assert!(code.success(), "{code:?}");
+
+    // Beyond loopback without a token: refused with a message, exit 2.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_garmentfarm-testbin"))
+        .args(["studio", "--listen", "0.0.0.0:0"])
+        .env_remove("GARMENTFARM_STUDIO_TOKEN")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs --token"));
+}

@@ -236,8 +236,19 @@ pub fn run(args: &StudioArgs) -> Result<(), CommandError> {
         .build()
         .map_err(|e| CommandError::Other(e.into()))?;
     rt.block_on(async {
+        #[cfg(unix)]
+        {
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+                .map_err(|e| CommandError::Other(e.into()))?;
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = term.recv() => {}
+            }
+        }
+        #[cfg(not(unix))]
         let _ = tokio::signal::ctrl_c().await;
-    });
+        Ok::<(), CommandError>(())
+    })?;
     s.stop();
     Ok(())
 }

@@ -110,7 +110,7 @@ function buildSliders(info) {
       };
       range.addEventListener("input", () => set(range.value, range));
       num.addEventListener("change", () => set(num.value, num));
-      box.append(el("div", { class: "param" }, el("label", { text: `${label} (${p.kind}, ${lo} to ${hi})` }), range, " ", num));
+      box.append(el("div", { class: "param" }, el("label", { text: `${label} (${p.kind}, ${+lo.toPrecision(4)} to ${+hi.toPrecision(4)})` }), range, " ", num));
     });
   }
 }
@@ -149,6 +149,13 @@ async function redraw() {
 function showDrawing(r) {
   const box = $("#pattern");
   box.innerHTML = r.svg.replace(/^<\?xml[^>]*>\s*/, "");
+  // Scale to the box: the file's pixel size becomes the view box.
+  const svg = box.querySelector("svg");
+  if (svg) {
+    svg.setAttribute("viewBox", `0 0 ${parseFloat(svg.getAttribute("width"))} ${parseFloat(svg.getAttribute("height"))}`);
+    svg.removeAttribute("width");
+    svg.removeAttribute("height");
+  }
   const warn = $("#intersection");
   warn.hidden = !r.self_intersecting;
   warn.textContent = r.self_intersecting ? `Panel "${r.self_intersecting}" intersects itself: this design would not be sampled or draped.` : "";
