@@ -299,7 +299,7 @@ fn dataset_endpoints_filter_page_and_serve_files_from_inside_only() {
     std::fs::write(db.join("status.json"), status.to_string()).unwrap();
     let before = snapshot(dir.path());
 
-    let s = studio(None, &[data.clone()], None);
+    let s = studio(None, std::slice::from_ref(&data), None);
     let mut c = Client::new(s.addr).unwrap();
     let list = c.get("/api/datasets").unwrap().json();
     assert_eq!(list["datasets"][0]["garments"], json!(5));
@@ -339,7 +339,7 @@ fn dataset_endpoints_filter_page_and_serve_files_from_inside_only() {
     assert_eq!(c.get("/api/datasets/0/garment/nobody").unwrap().status, 404);
     let m = c.get(&format!("/api/datasets/0/mesh/{}/sim", names[0])).unwrap().json();
     let n = m["positions"].as_array().unwrap().len();
-    assert!(n > 300 && n % 3 == 0);
+    assert!(n > 300 && n.is_multiple_of(3));
     assert_eq!(m["colours"].as_array().unwrap().len(), n);
     assert!(!m["legend"].as_array().unwrap().is_empty());
     let b = c.get(&format!("/api/datasets/0/mesh/{}/body", names[0])).unwrap().json();

@@ -71,7 +71,7 @@ fn studio_pages_in_headless_chromium() {
     let data = dir.path().join("skirts");
     small_dataset(&data, 6);
     let templates = gf_tests::reference().join("templates");
-    let s = studio(Some(&templates), &[data.clone()], None);
+    let s = studio(Some(&templates), std::slice::from_ref(&data), None);
     let mut c = Client::new(s.addr).unwrap();
     let shots = std::env::var_os("GF_STUDIO_SCREENSHOTS").map(PathBuf::from);
     let mut b = Browser::launch();

@@ -175,11 +175,8 @@ pub fn grid_page(ix: &GarmentIndex, d: usize, q: &GridQuery) -> ApiResult<Value>
                 .ok_or_else(|| ApiError::bad(format!("template: no template `{t}` here")))? as u16,
         ),
     };
-    let flag = match nonempty(&q.flag) {
-        None => None,
-        // A flag no garment has is a valid, empty filter (a running dataset may not have failed yet).
-        Some(f) => Some(ix.flags.iter().position(|x| x == f).map(|i| i as u16)),
-    };
+    // A flag no garment has is a valid, empty filter (a running dataset may not have failed yet).
+    let flag = nonempty(&q.flag).map(|f| ix.flags.iter().position(|x| x == f).map(|i| i as u16));
     let clean = q.clean.unwrap_or(false);
     let needle = nonempty(&q.q).map(str::to_ascii_lowercase);
     let keep = |r: &Row| {
