@@ -410,6 +410,9 @@ fn drape_streams_progress_refuses_a_second_and_cancels() {
     let done = ev.last().unwrap();
     assert_eq!(done["stage"], json!("done"), "{done}");
     assert!(done["failures"].is_array());
+    for flag in ["intersect_colliders", "intersect_self"] {
+        assert!(done["regions"][flag].is_array(), "{done}");
+    }
     assert_eq!(done["fabric"]["preset"], json!("cotton_jersey"));
     let m = c.get(&format!("/api/drape/{job}/mesh")).unwrap().json();
     let n = m["garment"]["positions"].as_array().unwrap().len();

@@ -187,6 +187,14 @@ fn studio_pages_in_headless_chromium() {
     b.drag((clip.0 + clip.2 * 0.3, clip.1 + clip.3 * 0.5), (clip.0 + clip.2 * 0.7, clip.1 + clip.3 * 0.5));
     let turned = b.screenshot(Some(clip));
     assert_ne!(turned, no_body, "dragging orbits the camera");
+    // A flag's region is painted magenta on the garment (here every node of it, then none).
+    b.eval("tpl.viewer.highlight('garment', [...Array(tpl.viewer.meshes[0].positions.length / 3).keys()])");
+    let magenta =
+        |png: &[u8]| pixels(png).iter().filter(|&&[r, g, b]| r > 60 && b > 60 && g < r / 3 && g < b / 3).count();
+    let lit = b.screenshot(Some(clip));
+    assert!(magenta(&lit) > 2000, "{} magenta pixels", magenta(&lit));
+    b.eval("tpl.viewer.highlight('garment', [])");
+    assert!(magenta(&b.screenshot(Some(clip))) < 50);
     b.eval("document.querySelector('#show-body').click()");
     b.eval("document.querySelector('#drape').scrollIntoView()");
     if let Some(d) = &shots {

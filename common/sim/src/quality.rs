@@ -29,6 +29,28 @@ pub struct Measures {
     pub slid_fraction: f64,
     /// Largest length / rest length of a cloth edge touching a seam.
     pub seam_max_stretch: f64,
+    /// Where the contact measures found something (not written to stats files).
+    #[serde(skip)]
+    pub locations: Locations,
+}
+
+/// Nodes (welded cloth ids) where the contact checks found a problem, for viewers to highlight.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Locations {
+    /// Nodes deeper inside the body than the deep-node depth.
+    pub deep_nodes: Vec<u32>,
+    /// Ends of cloth edges crossing the body.
+    pub crossing_nodes: Vec<u32>,
+    /// Ends of cloth edges hitting the cloth elsewhere.
+    pub self_hit_nodes: Vec<u32>,
+}
+
+/// The sorted, unique ends of `picked` edges.
+fn edge_ends(edges: &[[u32; 2]], picked: &[u32]) -> Vec<u32> {
+    let mut v: Vec<u32> = picked.iter().flat_map(|&e| edges[e as usize]).collect();
+    v.sort_unstable();
+    v.dedup();
+    v
 }
 
 /// Triangles of the welded cloth (node ids).
@@ -68,18 +90,21 @@ pub fn contact_measures(
             .collect();
         if let Ok(s) = self_intersection_hits(&cloth, &free_edges) {
             m.self_hits = s.hits;
+            m.locations.self_hit_nodes = edge_ends(&free_edges, &s.edges);
         }
     }
     let body_tris = &body.bvh().mesh().triangles;
     let roomy_tri = |t: u32| body_tris[t as usize].iter().all(|&v| body.has_room(v));
     if let Ok(c) = edges_crossing_mesh_where(body.bvh(), positions, &cloth_edges, roomy_tri) {
         m.cloth_edges_crossing_body = c.edges.len();
+        m.locations.crossing_nodes = edge_ends(&cloth_edges, &c.edges);
     }
     let depths: Vec<f64> = positions
         .iter()
         .map(|p| body.sdf().signed_distance(*p, deep_cm.max(10.0)).map_or(f64::INFINITY, |s| s.distance))
         .collect();
-    let deep = depths.iter().filter(|&&x| x < -deep_cm).count();
+    m.locations.deep_nodes = (0..depths.len() as u32).filter(|&i| depths[i as usize] < -deep_cm).collect();
+    let deep = m.locations.deep_nodes.len();
     m.deep_node_fraction = deep as f64 / depths.len().max(1) as f64;
     m.deepest_cm = (-depths.iter().copied().fold(f64::INFINITY, f64::min)).max(0.0);
 }
@@ -187,4 +212,53 @@ fn seam_max_stretch(g: &Garment, d: &Drape) -> f64 {
         }
     }
     worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 20 cm cube around the origin, outward triangles.
+    fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let v = [[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1], [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]];
+        let positions = v.iter().map(|p| Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64) * 10.0).collect();
+        let tris = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [3, 7, 6],
+            [3, 6, 2],
+            [0, 4, 7],
+            [0, 7, 3],
+            [1, 2, 6],
+            [1, 6, 5],
+        ];
+        (positions, tris)
+    }
+
+    #[test]
+    fn contact_locations_name_the_nodes_measured() {
+        let (bp, bt) = cube();
+        let body = MeshCollider::new(&bp, &bt).unwrap();
+        let body_edges = gf_geom::unique_edges(&bt);
+        // Node 0 sits 10 cm deep in the cube; its three edges leave through the faces.
+        let cloth = vec![Vec3::ZERO, Vec3::new(30.0, 0.0, 0.0), Vec3::new(0.0, 30.0, 0.0), Vec3::new(-30.0, 30.0, 0.0)];
+        let tris = vec![[0, 1, 2], [0, 2, 3]];
+        let mut m = Measures::default();
+        contact_measures(&cloth, &tris, &body, &bp, &body_edges, 1.0, &mut m);
+        assert_eq!(m.locations.deep_nodes, vec![0]);
+        assert_eq!(m.cloth_edges_crossing_body, 3);
+        assert_eq!(m.locations.crossing_nodes, vec![0, 1, 2, 3]);
+        assert!(m.locations.self_hit_nodes.is_empty());
+        assert!(m.deepest_cm > 9.0);
+        // Outside the cube: nothing to show.
+        let away: Vec<Vec3> = cloth.iter().map(|p| *p + Vec3::new(0.0, 0.0, 50.0)).collect();
+        let mut m = Measures::default();
+        contact_measures(&away, &tris, &body, &bp, &body_edges, 1.0, &mut m);
+        assert_eq!(m.locations, Locations::default());
+        assert!(serde_json::to_value(&m).unwrap().get("locations").is_none(), "locations stay out of stats files");
+    }
 }

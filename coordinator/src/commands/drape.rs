@@ -40,6 +40,8 @@ pub struct DrapeSummary {
     pub wall_seconds: f64,
     /// The fabric the garment was draped in (the config's fabric resolved for this garment).
     pub fabric: FabricRecord,
+    /// Where the contact checks found problems (nodes of `<name>_sim.obj`); empty when not draped.
+    pub locations: gf_sim::quality::Locations,
     pub stats: serde_json::Value,
 }
 
@@ -78,7 +80,8 @@ pub fn drape_file_observed(
                   mut stats: serde_json::Value,
                   nodes,
                   steps,
-                  sewing_steps|
+                  sewing_steps,
+                  locations|
      -> Result<DrapeSummary, CommandError> {
         stats["fabric"] = json!(fabric);
         let text = crate::dataset::properties::to_text(&stats);
@@ -91,6 +94,7 @@ pub fn drape_file_observed(
             sewing_steps,
             wall_seconds: start.elapsed().as_secs_f64(),
             fabric: fabric.clone(),
+            locations,
             stats,
         })
     };
@@ -104,7 +108,7 @@ pub fn drape_file_observed(
         };
         let stats = json!({"name": name, "outcome": "failed", "fails": ["pattern_loading"], "failures": [&f],
             "panel": spec.panel(p).name});
-        return finish(vec![f], stats, 0, 0, 0);
+        return finish(vec![f], stats, 0, 0, 0, Default::default());
     }
     let opts = AssemblyOptions {
         resolution_cm: cfg.resolution_cm,
@@ -154,7 +158,7 @@ pub fn drape_file_observed(
         "outcome": if failures.is_empty() { "ok" } else { "failed" },
         "fails": reasons,
         "failures": failures,
-        "measures": measures,
+        "measures": &measures,
         "vertices": d.weld.node_count,
         "triangles": g.triangles.len(),
         "steps": l.steps,
@@ -168,7 +172,7 @@ pub fn drape_file_observed(
         "cg_unconverged_steps": l.cg_unconverged_steps,
         "wall_time_s": l.wall_seconds,
     });
-    finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps)
+    finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps, measures.locations.clone())
 }
 
 pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {

@@ -279,8 +279,14 @@ fn run_job(job: &Job, name: &str, spec: &gf_pattern::Spec, b: &Body, cfg: &SimCo
         } else {
             Value::Null
         };
+        // Where each contact flag was measured, as vertices of the garment mesh (nodes of `_sim.obj`).
+        let l = &s.locations;
+        let mut colliders: Vec<u32> = l.deep_nodes.iter().chain(&l.crossing_nodes).copied().collect();
+        colliders.sort_unstable();
+        colliders.dedup();
+        let regions = json!({"intersect_colliders": colliders, "intersect_self": l.self_hit_nodes});
         *job.result.lock().expect("result lock") = Some(Arc::new(json!({"garment": garment, "body": mesh::body(b)})));
-        Ok(json!({"stage": "done", "failures": s.failures, "nodes": s.nodes, "steps": s.steps,
+        Ok(json!({"stage": "done", "failures": s.failures, "regions": regions, "nodes": s.nodes, "steps": s.steps,
             "sewing_steps": s.sewing_steps, "fabric": s.fabric, "seconds": s.wall_seconds, "has_mesh": !garment.is_null()}))
     })();
     match outcome {

@@ -292,7 +292,16 @@ async function onDrapeEvent(ev, es) {
   p.textContent = `done: ${ev.nodes} nodes, ${ev.sewing_steps} sewing + ${ev.steps} drape steps${s}`;
   const flags = $("#drape-flags");
   if (!ev.failures.length) flags.append(el("li", { text: "no failure flag" }));
-  for (const f of ev.failures) flags.append(el("li", { class: "flag", text: `${f.reason}: ${f.measure} = ${f.value.toFixed(4)} (threshold ${f.threshold})` }));
+  for (const f of ev.failures) {
+    const li = el("li", { class: "flag", text: `${f.reason}: ${f.measure} = ${f.value.toFixed(4)} (threshold ${f.threshold}) ` });
+    const where = (ev.regions || {})[f.reason] || [];
+    if (where.length) {
+      // The region the check measured, in magenta on the garment.
+      li.append(el("label", {}, el("input", { type: "checkbox", "data-region": f.reason,
+        onchange: (e) => tpl.viewer && tpl.viewer.highlight("garment", e.target.checked ? where : []) }), ` show where (${where.length} nodes)`));
+    }
+    flags.append(li);
+  }
   if (ev.has_mesh) {
     const m = await api(`/api/drape/${tpl.job}/mesh`);
     if (!tpl.viewer) tpl.viewer = new Viewer($("#drape-view"));

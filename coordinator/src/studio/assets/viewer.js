@@ -78,7 +78,20 @@ class Viewer {
     for (let i = 0; i < col.length; i++) col[i] = m.colours[i] / 255;
     const buf = (target, data) => { const b = gl.createBuffer(); gl.bindBuffer(target, b); gl.bufferData(target, data, gl.STATIC_DRAW); return b; };
     const buffers = [buf(gl.ARRAY_BUFFER, p), buf(gl.ARRAY_BUFFER, n), buf(gl.ARRAY_BUFFER, col), buf(gl.ELEMENT_ARRAY_BUFFER, t)];
-    return { name: m.name, visible: m.visible !== false, buffers, count: t.length, positions: p };
+    return { name: m.name, visible: m.visible !== false, buffers, count: t.length, positions: p, colours: col };
+  }
+
+  // Paint the given vertices of a mesh magenta (an empty list restores its colours).
+  highlight(name, vertices) {
+    const gl = this.gl;
+    for (const m of this.meshes) {
+      if (m.name !== name) continue;
+      const col = m.colours.slice();
+      for (const v of vertices) { col[3 * v] = 1; col[3 * v + 1] = 0; col[3 * v + 2] = 1; }
+      gl.bindBuffer(gl.ARRAY_BUFFER, m.buffers[2]);
+      gl.bufferData(gl.ARRAY_BUFFER, col, gl.STATIC_DRAW);
+    }
+    this.draw();
   }
 
   setVisible(name, visible) {
