@@ -393,7 +393,13 @@ fn events(c: &mut Client, job: u64) -> Vec<Value> {
 
 #[test]
 fn drape_streams_progress_refuses_a_second_and_cancels() {
-    let s = studio(None, &[], None);
+    // A templates folder with a body OBJ in it (a wider body of ours), offered as a body choice.
+    let dir = tempfile::tempdir().unwrap();
+    let body = dir.path().join("bodies/wide.obj");
+    std::fs::create_dir_all(body.parent().unwrap()).unwrap();
+    assert_eq!(garmentfarm::main_from(["garmentfarm", "body", "--hips", "108", "-o", body.to_str().unwrap()]), 0);
+    let before = snapshot(dir.path());
+    let s = studio(Some(dir.path()), &[], None);
     let mut c = Client::new(s.addr).unwrap();
     let req = json!({"id": "builtin:skirt_flared.json", "values": {}, "resolution_cm": 4.0, "fabric": "cotton_jersey"});
     let r = post(&mut c, "/api/drape", req.clone());
@@ -440,6 +446,25 @@ fn drape_streams_progress_refuses_a_second_and_cancels() {
     let job3 = r.json()["job"].as_u64().unwrap();
     let ev = events(&mut c, job3);
     assert_eq!(ev.last().unwrap()["stage"], json!("done"), "{ev:?}");
+    // A body OBJ from the templates folder.
+    let bodies = c.get("/api/bodies").unwrap().json();
+    assert_eq!(bodies["objs"], json!(["bodies/wide.obj"]));
+    let r = post(
+        &mut c,
+        "/api/drape",
+        json!({"id": "builtin:skirt_flared.json", "resolution_cm": 5.0,
+        "body": {"kind": "obj", "path": "bodies/wide.obj"}}),
+    );
+    assert_eq!(r.status, 200, "{}", r.text());
+    let job4 = r.json()["job"].as_u64().unwrap();
+    let ev = events(&mut c, job4);
+    assert_eq!(ev.last().unwrap()["stage"], json!("done"), "{ev:?}");
+    let m = c.get(&format!("/api/drape/{job4}/mesh")).unwrap().json();
+    let obj = gf_body::load_obj(&body).unwrap();
+    assert_eq!(m["body"]["positions"].as_array().unwrap().len(), 3 * obj.mesh.positions.len());
+    drop(c);
+    s.stop();
+    assert_eq!(snapshot(dir.path()), before, "the studio wrote into its templates folder");
 }
 
 #[test]
@@ -460,6 +485,7 @@ fn the_command_logs_its_url_and_serves_the_embedded_page() {
     let page = c.get("/").unwrap();
     assert_eq!(page.status, 200);
     assert!(page.text().contains("<script src=\"/app.js\">"));
+    assert!(page.header("content-security-policy").unwrap().starts_with("default-src 'self'"));
     for asset in ["/app.js", "/viewer.js", "/style.css"] {
         let r = c.get(asset).unwrap();
         assert_eq!(r.status, 200, "{asset}");

@@ -253,6 +253,10 @@ pub fn run(args: &StudioArgs) -> Result<(), CommandError> {
     Ok(())
 }
 
+/// The page may load only from the studio (and show the SVG it inlines, blobs it downloads).
+const PAGE_POLICY: &str =
+    "default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; frame-ancestors 'none'";
+
 /// The embedded assets.
 const ASSETS: &[(&str, &str, &str)] = &[
     ("index.html", "text/html; charset=utf-8", include_str!("assets/index.html")),
@@ -263,9 +267,18 @@ const ASSETS: &[(&str, &str, &str)] = &[
 
 async fn asset(name: &str) -> Response {
     match ASSETS.iter().find(|(n, _, _)| *n == name) {
-        Some((_, mime, body)) => {
-            ([(header::CONTENT_TYPE, *mime), (header::CACHE_CONTROL, "no-cache")], *body).into_response()
-        }
+        Some((_, mime, body)) => (
+            [
+                (header::CONTENT_TYPE, *mime),
+                (header::CACHE_CONTROL, "no-cache"),
+                // Nothing but the studio itself: no network, no framing by other sites.
+                (header::CONTENT_SECURITY_POLICY, PAGE_POLICY),
+                (header::X_FRAME_OPTIONS, "DENY"),
+                (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+            ],
+            *body,
+        )
+            .into_response(),
         None => ApiError::not_found(format!("no asset `{name}`")).into_response(),
     }
 }
