@@ -22,6 +22,10 @@ pub fn check_listen(addr: SocketAddr, token: Option<&str>) -> Result<(), Command
         if t.len() < 8 {
             return Err(CommandError::input("--token: use at least 8 characters"));
         }
+        // It travels in a URL (`?token=`) and a cookie as written: only characters both keep as they are.
+        if let Some(c) = t.chars().find(|c| !(c.is_ascii_alphanumeric() || "-._~".contains(*c))) {
+            return Err(CommandError::input(format!("--token: `{c}` is not allowed (use letters, digits, - . _ ~)")));
+        }
     }
     if !addr.ip().is_loopback() && token.is_none() {
         return Err(CommandError::input(format!(
@@ -129,6 +133,8 @@ mod tests {
         assert!(e.contains("needs --token"), "{e}");
         assert!(check_listen("0.0.0.0:8731".parse().unwrap(), Some("0123456789")).is_ok());
         assert!(check_listen("0.0.0.0:8731".parse().unwrap(), Some("short")).is_err());
+        let e = check_listen("0.0.0.0:8731".parse().unwrap(), Some("0123456789;x")).unwrap_err().to_string();
+        assert!(e.contains("`;` is not allowed"), "{e}");
     }
 
     #[test]
