@@ -96,6 +96,7 @@ fn studio_pages_in_headless_chromium() {
     assert_eq!(moved, svg_paths(server.json()["svg"].as_str().unwrap()), "the page shows the server's SVG");
     let rt: f64 = b.eval("Number(document.body.dataset.roundTripMs)").as_f64().unwrap();
     assert!(rt > 0.0);
+    eprintln!("pattern redraw round trip seen by the page: {rt:.1} ms");
 
     // Default, then Random: the next design of the seed.
     let n = draws(&mut b);

@@ -27,6 +27,8 @@ const MAX_PER_PAGE: usize = 500;
 #[derive(Debug, Clone)]
 struct Row {
     name: String,
+    /// `name` in lower case, for the search.
+    lower: String,
     /// Index into `GarmentIndex::templates`.
     template: u16,
     /// Indices into `GarmentIndex::flags`, sorted.
@@ -74,7 +76,7 @@ impl GarmentIndex {
                     .get(name)
                     .map(|fs| fs.iter().filter_map(|f| flags.iter().position(|x| x == f)).map(|i| i as u16).collect())
                     .unwrap_or_default();
-                Row { name: name.to_owned(), template, flags }
+                Row { name: name.to_owned(), lower: name.to_ascii_lowercase(), template, flags }
             })
             .collect();
         let by_name = rows.iter().enumerate().map(|(i, r)| (r.name.clone(), i)).collect();
@@ -183,7 +185,7 @@ pub fn grid_page(ix: &GarmentIndex, d: usize, q: &GridQuery) -> ApiResult<Value>
         template.is_none_or(|t| r.template == t)
             && flag.is_none_or(|f| f.is_some_and(|f| r.flags.contains(&f)))
             && (!clean || r.flags.is_empty())
-            && needle.as_deref().is_none_or(|n| r.name.to_ascii_lowercase().contains(n))
+            && needle.as_deref().is_none_or(|n| r.lower.contains(n))
     };
     let mut total = 0usize;
     let mut items = Vec::with_capacity(per_page);
