@@ -122,7 +122,8 @@ fn studio_pages_in_headless_chromium() {
     let wide = dir.path().join("tee_wide.json");
     std::fs::write(&wide, serde_json::to_string_pretty(&t).unwrap()).unwrap();
     b.set_file("#upload", &wide);
-    b.wait_for("!!document.querySelector('#template-list li.selected') && document.querySelector('#params h3').textContent.startsWith('tee_wide')", 30);
+    // The page moves to the upload (a new hash) and rebuilds: wait for its first drawing to be done.
+    b.wait_for("!!tpl.info && tpl.info.name === 'tee_wide' && !!document.querySelector(\"input[type=range][data-param='fcollar_depth']\") && !tpl.inflight && !tpl.dirty", 30);
     let n = draws(&mut b);
     let (x, y, w, h) = b.rect("input[type=range][data-param='fcollar_depth']");
     b.drag((x + w * 0.5, y + h / 2.0), (x + w + 20.0, y + h / 2.0));
