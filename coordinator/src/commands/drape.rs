@@ -15,6 +15,7 @@ use gf_sim::config::SimConfig;
 use gf_sim::fabric::FabricRecord;
 use gf_sim::quality::{check, Failure};
 use serde_json::json;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 /// Read a sim config (ours or 2021 sim-props); none = defaults.
@@ -39,6 +40,8 @@ pub struct DrapeSummary {
     pub wall_seconds: f64,
     /// The fabric the garment was draped in (the config's fabric resolved for this garment).
     pub fabric: FabricRecord,
+    /// Where the contact checks found problems (nodes of `<name>_sim.obj`); empty when not draped.
+    pub locations: gf_sim::quality::Locations,
     pub stats: serde_json::Value,
 }
 
@@ -52,10 +55,11 @@ pub fn drape_file(
     seed: Option<u64>,
     out_dir: &Path,
 ) -> Result<DrapeSummary, CommandError> {
-    drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|| {})
+    drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|_| ControlFlow::Continue(()))
 }
 
-/// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it).
+/// [`drape_file`] calling `progress` after every solver step (the farm worker heartbeats on it, the studio
+/// streams it); `Break` stops the drape, which is then an error (`cancelled`) and writes no mesh.
 pub fn drape_file_observed(
     spec_path: &Path,
     body: &Body,
@@ -63,7 +67,7 @@ pub fn drape_file_observed(
     flip_seams: &[usize],
     seed: Option<u64>,
     out_dir: &Path,
-    progress: &dyn Fn(),
+    progress: &dyn Fn(&gf_sim::drape::Progress) -> ControlFlow<()>,
 ) -> Result<DrapeSummary, CommandError> {
     let (name, spec) = load_spec(spec_path)?;
     body.check_fits(&spec, spec_path)?;
@@ -76,7 +80,8 @@ pub fn drape_file_observed(
                   mut stats: serde_json::Value,
                   nodes,
                   steps,
-                  sewing_steps|
+                  sewing_steps,
+                  locations|
      -> Result<DrapeSummary, CommandError> {
         stats["fabric"] = json!(fabric);
         let text = crate::dataset::properties::to_text(&stats);
@@ -89,6 +94,7 @@ pub fn drape_file_observed(
             sewing_steps,
             wall_seconds: start.elapsed().as_secs_f64(),
             fabric: fabric.clone(),
+            locations,
             stats,
         })
     };
@@ -102,7 +108,7 @@ pub fn drape_file_observed(
         };
         let stats = json!({"name": name, "outcome": "failed", "fails": ["pattern_loading"], "failures": [&f],
             "panel": spec.panel(p).name});
-        return finish(vec![f], stats, 0, 0, 0);
+        return finish(vec![f], stats, 0, 0, 0, Default::default());
     }
     let opts = AssemblyOptions {
         resolution_cm: cfg.resolution_cm,
@@ -126,7 +132,6 @@ pub fn drape_file_observed(
         }
     }
     let mut observe = |p: &gf_sim::drape::Progress| {
-        progress();
         tracing::debug!(
             sewing = p.sewing,
             step = p.step,
@@ -137,6 +142,7 @@ pub fn drape_file_observed(
             kinetic = p.kinetic,
             "drape step"
         );
+        progress(p)
     };
     let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| {
         let gf_sim::model::ModelError::DegenerateTriangle(t) = e;
@@ -147,6 +153,9 @@ pub fn drape_file_observed(
             spec_path.display()
         ))
     })?;
+    if d.log.cancelled {
+        return Err(CommandError::input(format!("{}: the drape was cancelled", spec_path.display())));
+    }
     let body_edges = gf_geom::unique_edges(&body.triangles);
     let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
     let normals = vertex_normals(&g, &d.weld, &d.positions);
@@ -160,7 +169,7 @@ pub fn drape_file_observed(
         "outcome": if failures.is_empty() { "ok" } else { "failed" },
         "fails": reasons,
         "failures": failures,
-        "measures": measures,
+        "measures": &measures,
         "vertices": d.weld.node_count,
         "triangles": g.triangles.len(),
         "steps": l.steps,
@@ -174,7 +183,7 @@ pub fn drape_file_observed(
         "cg_unconverged_steps": l.cg_unconverged_steps,
         "wall_time_s": l.wall_seconds,
     });
-    finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps)
+    finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps, measures.locations.clone())
 }
 
 pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {
