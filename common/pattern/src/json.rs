@@ -8,38 +8,81 @@ use std::io;
 /// Python `repr(float)` of a finite `x`: the shortest digits that round-trip, in fixed notation when the
 /// decimal exponent is in -4..16, else scientific with a signed exponent of at least two digits.
 pub fn py_float_repr(x: f64) -> String {
+    let mut out = Vec::with_capacity(24);
+    write_py_float(&mut out, x);
+    String::from_utf8(out).expect("ASCII")
+}
+
+/// A fixed buffer for the digits of `{:e}` (at most 17 digits, a point, `e-324`): formatting into it needs
+/// no allocation, and the spec writer formats every coordinate.
+struct Digits {
+    buf: [u8; 40],
+    len: usize,
+}
+
+impl std::fmt::Write for Digits {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let end = self.len + s.len();
+        self.buf.get_mut(self.len..end).ok_or(std::fmt::Error)?.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+/// Append [`py_float_repr`] of `x` to `out`.
+pub fn write_py_float(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         // Python writes these as bare words; the loader rejects them, so they only appear if a caller asks.
-        return if x.is_nan() {
-            "NaN".into()
+        let word: &[u8] = if x.is_nan() {
+            b"NaN"
         } else if x > 0.0 {
-            "Infinity".into()
+            b"Infinity"
         } else {
-            "-Infinity".into()
+            b"-Infinity"
         };
+        out.extend_from_slice(word);
+        return;
     }
-    let sci = format!("{:e}", x.abs()); // shortest round-trip digits: "d.ddde[-]x"
-    let (mant, exp) = sci.split_once('e').expect("LowerExp always has an exponent");
-    let exp: i32 = exp.parse().expect("LowerExp exponent is an integer");
-    let digits: String = mant.chars().filter(|c| *c != '.').collect();
-    let sign = if x.is_sign_negative() { "-" } else { "" };
+    let mut sci = Digits { buf: [0; 40], len: 0 };
+    // Shortest round-trip digits: "d.ddde[-]x".
+    std::fmt::Write::write_fmt(&mut sci, format_args!("{:e}", x.abs())).expect("a float's digits fit in 40 bytes");
+    let sci = &sci.buf[..sci.len];
+    let e_at = sci.iter().position(|&c| c == b'e').expect("LowerExp always has an exponent");
+    let exp: i32 = std::str::from_utf8(&sci[e_at + 1..]).ok().and_then(|e| e.parse().ok()).expect("an integer exponent");
+    let mut digits = [0u8; 24];
+    let mut n = 0;
+    for &c in sci[..e_at].iter().filter(|&&c| c != b'.') {
+        digits[n] = c;
+        n += 1;
+    }
+    let digits = &digits[..n];
+    if x.is_sign_negative() {
+        out.push(b'-');
+    }
     if (-4..16).contains(&exp) {
-        let n = digits.len() as i32;
         if exp >= 0 {
             let int_len = (exp + 1) as usize;
             if digits.len() <= int_len {
-                format!("{sign}{digits}{}.0", "0".repeat(int_len - digits.len()))
+                out.extend_from_slice(digits);
+                out.resize(out.len() + int_len - digits.len(), b'0');
+                out.extend_from_slice(b".0");
             } else {
-                format!("{sign}{}.{}", &digits[..int_len], &digits[int_len..])
+                out.extend_from_slice(&digits[..int_len]);
+                out.push(b'.');
+                out.extend_from_slice(&digits[int_len..]);
             }
         } else {
-            let _ = n;
-            format!("{sign}0.{}{digits}", "0".repeat((-exp - 1) as usize))
+            out.extend_from_slice(b"0.");
+            out.resize(out.len() + (-exp - 1) as usize, b'0');
+            out.extend_from_slice(digits);
         }
     } else {
-        let mant = if digits.len() > 1 { format!("{}.{}", &digits[..1], &digits[1..]) } else { digits };
-        let esign = if exp < 0 { '-' } else { '+' };
-        format!("{sign}{mant}e{esign}{:02}", exp.abs())
+        out.push(digits[0]);
+        if digits.len() > 1 {
+            out.push(b'.');
+            out.extend_from_slice(&digits[1..]);
+        }
+        out.extend_from_slice(format!("e{}{:02}", if exp < 0 { '-' } else { '+' }, exp.abs()).as_bytes());
     }
 }
 
@@ -71,7 +114,9 @@ impl Formatter for PyFormatter<'_> {
     );
 
     fn write_f64<W: ?Sized + io::Write>(&mut self, w: &mut W, value: f64) -> io::Result<()> {
-        w.write_all(py_float_repr(value).as_bytes())
+        let mut buf = Vec::with_capacity(24);
+        write_py_float(&mut buf, value);
+        w.write_all(&buf)
     }
 }
 

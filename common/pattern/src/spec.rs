@@ -882,9 +882,22 @@ mod write {
         v.as_object_mut().expect("just made an object")
     }
 
+    /// A copy of `m` whose values under `rebuilt` are `null` placeholders (keeping their position): the
+    /// writer replaces those, and copying them first (the panels, the parameters) was a third of its time.
+    fn copy_except(m: &Map<String, Value>, rebuilt: &[&str]) -> Map<String, Value> {
+        m.iter().map(|(k, v)| (k.clone(), if rebuilt.contains(&k.as_str()) { Value::Null } else { v.clone() })).collect()
+    }
+
     pub(super) fn spec(s: &Spec) -> Value {
         let raw = &*s.raw;
-        let mut root = raw.clone();
+        // `parameters` and `constraints` are rebuilt below whenever the document has them.
+        let mut root = copy_except(raw, &["pattern", "parameters", "constraints"]);
+        if let Some(slot) = root.get_mut("pattern") {
+            *slot = match &raw["pattern"] {
+                Value::Object(m) => Value::Object(copy_except(m, &["panels", "stitches"])),
+                other => other.clone(),
+            };
+        }
         let pattern = obj_mut(root.entry("pattern").or_insert(Value::Null));
         let raw_panels = raw["pattern"]["panels"].as_object();
         let mut panels = Map::new();
@@ -960,21 +973,21 @@ mod write {
     }
 
     fn panel(p: &Panel, old: Option<&Value>) -> Value {
-        let mut m = old.and_then(Value::as_object).cloned().unwrap_or_default();
-        let old_verts = m.get("vertices").and_then(Value::as_array).cloned();
+        let old = old.and_then(Value::as_object);
+        let mut m = old.map(|o| copy_except(o, &["vertices", "edges"])).unwrap_or_default();
+        let old_verts = old.and_then(|o| o.get("vertices")).and_then(Value::as_array);
         let verts = p
             .vertices
             .iter()
             .enumerate()
-            .map(|(i, v)| num_array(old_verts.as_ref().and_then(|a| a.get(i)), &[v.x, v.y]))
+            .map(|(i, v)| num_array(old_verts.and_then(|a| a.get(i)), &[v.x, v.y]))
             .collect();
-        let old_edges = m.get("edges").and_then(Value::as_array).cloned();
+        let old_edges = old.and_then(|o| o.get("edges")).and_then(Value::as_array);
         let edges = p
             .edges
             .iter()
             .map(|e| {
                 let mut em = old_edges
-                    .as_ref()
                     .and_then(|a| a.get(e.raw_index))
                     .and_then(Value::as_object)
                     .cloned()

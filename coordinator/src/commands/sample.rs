@@ -34,14 +34,21 @@ pub struct SampleReport {
     pub seconds: f64,
 }
 
-/// The files of one datapoint: `specification.json`, `<name>_pattern.svg`, `<name>_pattern.png`.
+/// A file of the scratch folder: written in place, since the folder as a whole is renamed into place only
+/// when complete (a temporary name and a rename per file were 6,000 extra renames per 2,000 designs).
+fn write_scratch(path: &Path, bytes: &[u8]) -> Result<(), CommandError> {
+    std::fs::write(path, bytes).map_err(|e| CommandError::io(path, e))
+}
+
+/// The files of one datapoint in the scratch folder: `specification.json`, `<name>_pattern.svg`,
+/// `<name>_pattern.png`.
 pub fn write_datapoint(dir: &Path, name: &str, spec: &Spec, scale: f64) -> Result<(), CommandError> {
-    std::fs::create_dir_all(dir).map_err(|e| CommandError::io(dir, e))?;
-    write_atomic(&dir.join(layout::SPEC_FILE), spec.to_json_string().as_bytes(), false)?;
+    std::fs::create_dir(dir).map_err(|e| CommandError::io(dir, e))?;
+    write_scratch(&dir.join(layout::SPEC_FILE), spec.to_json_string().as_bytes())?;
     write_drawing(dir, &layout::pattern_svg(name), &layout::pattern_png(name), spec, scale, false)
 }
 
-/// SVG + PNG of a spec; `with_ids` for template copies.
+/// SVG + PNG of a spec into the scratch folder; `with_ids` for template copies.
 pub fn write_drawing(
     dir: &Path,
     svg: &str,
@@ -51,7 +58,7 @@ pub fn write_drawing(
     with_ids: bool,
 ) -> Result<(), CommandError> {
     let drawing = Drawing::new(spec, scale, with_ids);
-    write_atomic(&dir.join(svg), drawing.to_svg().as_bytes(), false)?;
+    write_scratch(&dir.join(svg), drawing.to_svg().as_bytes())?;
     let bytes = drawing.to_png().ok_or_else(|| {
         CommandError::input(format!(
             "{}: pattern drawing of {:.0} x {:.0} px is too large to rasterise",
@@ -60,7 +67,7 @@ pub fn write_drawing(
             drawing.height
         ))
     })?;
-    write_atomic(&dir.join(png), &bytes, false)
+    write_scratch(&dir.join(png), &bytes)
 }
 
 struct Outcome {
@@ -96,7 +103,7 @@ fn build(
 ) -> Result<Vec<Outcome>, CommandError> {
     std::fs::create_dir_all(dir).map_err(|e| CommandError::io(dir, e))?;
     for t in templates {
-        write_atomic(&dir.join(layout::template_spec(&t.name)), t.spec.to_json_string().as_bytes(), false)?;
+        write_scratch(&dir.join(layout::template_spec(&t.name)), t.spec.to_json_string().as_bytes())?;
         write_drawing(dir, &layout::template_svg(&t.name), &layout::template_png(&t.name), &t.spec, t.svg_scale, true)?;
     }
     let jobs: Vec<(usize, u64)> = (0..templates.len()).flat_map(|t| (0..opts.count).map(move |i| (t, i))).collect();

@@ -8,14 +8,26 @@ use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 /// Canvas side limit: a pattern wider than this (in px) is a unit error upstream, not something to allocate.
 const MAX_SIDE_PX: u32 = 16_384;
 
+thread_local! {
+    /// The canvas of the last drawing on this thread, reused: a fresh 2 MB canvas per design cost its zeroing
+    /// and a page fault per 4 KiB (a twentieth of `garmentfarm sample`'s whole-process time).
+    static CANVAS: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl Drawing {
     /// RGBA8 pixels (opaque) of the drawing, or `None` if the canvas is empty or absurdly large.
     pub fn rasterise(&self) -> Option<Pixmap> {
+        self.rasterise_on(Vec::new())
+    }
+
+    /// [`Self::rasterise`] on the memory of `buf` (its contents do not matter).
+    fn rasterise_on(&self, mut buf: Vec<u8>) -> Option<Pixmap> {
         let (w, h) = (self.width.ceil() as u32, self.height.ceil() as u32);
         if w == 0 || h == 0 || w > MAX_SIDE_PX || h > MAX_SIDE_PX {
             return None;
         }
-        let mut pm = Pixmap::new(w, h)?;
+        buf.resize(w as usize * h as usize * 4, 0);
+        let mut pm = Pixmap::from_vec(buf, tiny_skia::IntSize::from_wh(w, h)?)?;
         pm.fill(Color::WHITE);
         let mut fill = Paint { anti_alias: true, ..Paint::default() };
         let [r, g, b] = PANEL_FILL;
@@ -47,26 +59,134 @@ impl Drawing {
         Some(pm)
     }
 
-    /// PNG bytes (8-bit RGB, fast deflate).
+    /// PNG bytes (8-bit RGB, `Sub` filter, fdeflate): the bytes the `png` crate's `write_image_data` writes
+    /// with `Compression::Fast` (tested against it), made in one pass over the canvas. Going through the crate
+    /// needs the whole RGB image first, and the RGBA-to-RGB copy, the filter pass and their buffers were a
+    /// fifth of `garmentfarm sample`'s whole-process time.
     pub fn to_png(&self) -> Option<Vec<u8>> {
-        let pm = self.rasterise()?;
-        // RGBA to RGB by fixed-size copies: collecting a `flat_map` of pixels was a fifth of `garmentfarm
-        // sample`'s whole-process time.
-        let mut rgb = vec![0u8; pm.data().len() / 4 * 3];
-        for (o, px) in rgb.chunks_exact_mut(3).zip(pm.data().chunks_exact(4)) {
-            o.copy_from_slice(&px[..3]);
+        let canvas = CANVAS.with(|c| std::mem::take(&mut *c.borrow_mut()));
+        let pm = self.rasterise_on(canvas)?;
+        let out = encode_rgb_png(pm.data(), pm.width(), pm.height());
+        CANVAS.with(|c| *c.borrow_mut() = pm.take());
+        out
+    }
+}
+
+/// Opaque RGBA8 rows to the RGB bytes of a PNG row, `out.len() / 3` pixels. Four pixels at a time as one
+/// 128-bit word: the byte shuffle a pixel-by-pixel copy does not vectorise.
+fn rgba_row_to_rgb(rgba: &[u8], out: &mut [u8]) {
+    let mut src = rgba.chunks_exact(16);
+    let mut dst = out.chunks_exact_mut(12);
+    for (s, d) in (&mut src).zip(&mut dst) {
+        let v = u128::from_le_bytes(s.try_into().expect("16 bytes"));
+        const M: u128 = 0xff_ffff;
+        let packed = (v & M) | ((v >> 8) & (M << 24)) | ((v >> 16) & (M << 48)) | ((v >> 24) & (M << 72));
+        d.copy_from_slice(&packed.to_le_bytes()[..12]);
+    }
+    for (s, d) in src.remainder().chunks_exact(4).zip(dst.into_remainder().chunks_exact_mut(3)) {
+        d.copy_from_slice(&s[..3]);
+    }
+}
+
+/// The PNG of opaque RGBA8 pixels as 8-bit RGB, as `png::Encoder` with `Compression::Fast` and
+/// `FilterType::Sub` writes it: header by the crate, one zlib stream from `fdeflate` fed row by row (filter
+/// byte + filtered row per call, as the crate feeds it, since the stream depends on how it is fed), the
+/// crate's stored-only fallback when deflate would be larger, IDAT chunks of at most 2^31 - 1 bytes.
+pub fn encode_rgb_png(rgba: &[u8], width: u32, height: u32) -> Option<Vec<u8>> {
+    let row_len = width as usize * 3;
+    if rgba.len() != width as usize * height as usize * 4 || row_len == 0 {
+        return None;
+    }
+    let mut rgb = vec![0u8; row_len];
+    let mut filtered = vec![0u8; row_len + 1];
+    // Filter type 1 (Sub, SPEC PNG 9.2): each byte minus the byte 3 before it (one pixel left).
+    filtered[0] = 1;
+    let mut deflate = fdeflate::Compressor::new(std::io::Cursor::new(Vec::new())).ok()?;
+    for row in rgba.chunks_exact(width as usize * 4) {
+        rgba_row_to_rgb(row, &mut rgb);
+        let f = &mut filtered[1..];
+        f[..3].copy_from_slice(&rgb[..3]);
+        for ((o, &a), &b) in f[3..].iter_mut().zip(&rgb[3..]).zip(&rgb[..row_len - 3]) {
+            *o = a.wrapping_sub(b);
         }
-        let mut out = Vec::with_capacity(rgb.len() / 8);
-        {
-            let mut enc = png::Encoder::new(&mut out, pm.width(), pm.height());
-            enc.set_color(png::ColorType::Rgb);
-            enc.set_depth(png::BitDepth::Eight);
-            enc.set_compression(png::Compression::Fast);
-            enc.set_filter(png::FilterType::Sub);
-            let mut w = enc.write_header().ok()?;
-            w.write_image_data(&rgb).ok()?;
+        deflate.write_data(&filtered).ok()?;
+    }
+    let mut zlib = deflate.finish().ok()?.into_inner();
+    if zlib.len() > fdeflate::StoredOnlyCompressor::<()>::compressed_size((row_len + 1) * height as usize) {
+        // The crate's fallback: unfiltered rows, stored.
+        let mut stored = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new())).ok()?;
+        for row in rgba.chunks_exact(width as usize * 4) {
+            rgba_row_to_rgb(row, &mut rgb);
+            stored.write_data(&[0]).ok()?;
+            stored.write_data(&rgb).ok()?;
         }
-        Some(out)
+        zlib = stored.finish().ok()?.into_inner();
+    }
+    let mut out = Vec::with_capacity(zlib.len() + 64);
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().ok()?;
+        for chunk in zlib.chunks(i32::MAX as usize) {
+            w.write_chunk(png::chunk::IDAT, chunk).ok()?;
+        }
+        w.finish().ok()?;
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bytes of the `png` crate's own encoder for the same pixels and settings.
+    fn crate_png(rgba: &[u8], w: u32, h: u32) -> Vec<u8> {
+        let rgb: Vec<u8> = rgba.chunks_exact(4).flat_map(|p| p[..3].to_vec()).collect();
+        let mut out = Vec::new();
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        enc.set_filter(png::FilterType::Sub);
+        let mut wr = enc.write_header().unwrap();
+        wr.write_image_data(&rgb).unwrap();
+        wr.finish().unwrap();
+        out
+    }
+
+    #[test]
+    fn the_one_pass_encoder_writes_the_crates_bytes() {
+        // Widths around the 4-pixel word (remainders 0-3), a drawing, and noise (the stored fallback).
+        for (w, h) in [(1u32, 1u32), (2, 3), (3, 2), (4, 4), (5, 7), (37, 11), (64, 9)] {
+            let mut state = 0x9e37_79b9_u32 ^ w;
+            let noise: Vec<u8> = (0..w * h * 4)
+                .map(|i| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    if i % 4 == 3 { 255 } else { (state >> 24) as u8 }
+                })
+                .collect();
+            assert_eq!(encode_rgb_png(&noise, w, h).unwrap(), crate_png(&noise, w, h), "noise {w} x {h}");
+            let flat: Vec<u8> = (0..w * h).flat_map(|i| [255, (i % 7) as u8 * 30, 200, 255]).collect();
+            assert_eq!(encode_rgb_png(&flat, w, h).unwrap(), crate_png(&flat, w, h), "flat {w} x {h}");
+        }
+    }
+
+    #[test]
+    fn a_reused_canvas_draws_the_same_picture() {
+        let (spec, _) = crate::load_spec_str(include_str!("../../../../templates/tee_basic.json")).unwrap();
+        let big = Drawing::new(&spec, 3.0, true);
+        let small = Drawing::new(&spec, 1.0, false);
+        let fresh = |d: &Drawing| {
+            let pm = d.rasterise().unwrap();
+            encode_rgb_png(pm.data(), pm.width(), pm.height()).unwrap()
+        };
+        let (a, b) = (fresh(&small), fresh(&big));
+        // Big then small then big on one thread's canvas: what the last drawing left there must not show.
+        assert_eq!(big.to_png().unwrap(), b);
+        assert_eq!(small.to_png().unwrap(), a);
+        assert_eq!(big.to_png().unwrap(), b);
+        assert_eq!(crate_png(small.rasterise().unwrap().data(), small.width.ceil() as u32, small.height.ceil() as u32), a);
     }
 }
 
