@@ -49,7 +49,7 @@ pub enum Command {
     Worker(crate::cli_farm::WorkerArgs),
     /// Progress of a farm run: per stage done / leased / failed / dead, throughput, ETA.
     Status(crate::cli_farm::StatusArgs),
-    /// Tools for a finished dataset: validate, stats, split, merge, sheet.
+    /// Tools for a finished dataset: validate, stats, split, merge, sheet, requeue.
     #[command(subcommand)]
     Dataset(DatasetCommand),
 }
@@ -69,6 +69,9 @@ pub enum DatasetCommand {
     /// A report (Markdown and HTML, PNG plots) of what the dataset holds: templates, failures, times,
     /// vertex counts, parameter values, fabrics and bodies.
     Stats(StatsArgs),
+    /// Put failed (by flag) or dead tasks of a stage back in the queue, optionally with new stage settings,
+    /// and run them again with the later stages of their garments (a finished run is reopened).
+    Requeue(crate::cli_farm::RequeueArgs),
 }
 
 #[derive(Debug, Args)]

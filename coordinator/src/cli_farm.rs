@@ -184,3 +184,49 @@ pub struct BenchCrashArgs {
     #[arg(long, default_value_t = 1800)]
     pub timeout: u64,
 }
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["coordinator", "data"])))]
+pub struct RequeueArgs {
+    /// Ask a running coordinator (its workers run the tasks; the shared token is needed).
+    #[arg(long)]
+    pub coordinator: Option<String>,
+    /// The dataset folder of a stopped or finished run: its run is reopened and the tasks run here.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Database folder (with --data; default: beside the dataset folder).
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    #[command(flatten)]
+    pub token: TokenArgs,
+    /// CA certificate for an https coordinator.
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// The stage whose tasks run again: drape, scan or render (later stages of the garment follow).
+    #[arg(long)]
+    pub stage: String,
+    /// Only tasks whose result has this failure flag (`slid_off`, `static_equilibrium`, ...).
+    #[arg(long, conflicts_with = "dead")]
+    pub flag: Option<String>,
+    /// Only dead letters (default, without --flag: every flagged or dead task of the stage).
+    #[arg(long)]
+    pub dead: bool,
+    /// New drape settings: a JSON file holding the `sim` section (replaces the run's for these tasks).
+    #[arg(long)]
+    pub sim: Option<PathBuf>,
+    /// New scan settings: a JSON file holding the `scan` section.
+    #[arg(long)]
+    pub scan: Option<PathBuf>,
+    /// New render settings: a JSON file holding the `render` section.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
+    /// With --data: concurrent tasks of the local worker (default: the number of cores).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// With --data: only queue the tasks; `garmentfarm run -o DIR` or a coordinator runs them later.
+    #[arg(long)]
+    pub queue_only: bool,
+    /// Do not show a progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}

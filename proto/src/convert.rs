@@ -4,7 +4,7 @@
 use crate::{pb, Error};
 use gf_task::{
     check_component, ArtifactEntry, ArtifactName, Attempt, AttemptRef, Completion, FailReport, FailureClass,
-    LeaseRequest, LeasedTask, Stage, StageStats, TaskId, UploadHeader,
+    LeaseRequest, LeasedTask, RequeueRequest, RequeueSelect, Stage, StageStats, TaskId, UploadHeader,
 };
 
 /// Longest failure message kept, in bytes.
@@ -129,6 +129,59 @@ impl TryFrom<pb::FailRequest> for FailReport {
             message.truncate(cut);
         }
         Ok(FailReport { at, worker, class, message })
+    }
+}
+
+/// Longest settings JSON of a requeue, in bytes.
+pub const MAX_SETTINGS_JSON: usize = 64 * 1024;
+
+impl TryFrom<pb::RequeueRequest> for RequeueRequest {
+    type Error = Error;
+    fn try_from(r: pb::RequeueRequest) -> Result<Self, Error> {
+        let stage = stage("stage", &r.stage)?;
+        if !stage.is_leased() {
+            return Err(invalid("stage", format!("`{stage}` runs in the coordinator; requeue drape, scan or render")));
+        }
+        let select = match (r.flag.is_empty(), r.dead, r.failed) {
+            (false, false, false) => {
+                check_component(&r.flag).map_err(|e| invalid("flag", e))?;
+                RequeueSelect::Flag(r.flag)
+            }
+            (true, true, false) => RequeueSelect::Dead,
+            (true, false, true) => RequeueSelect::Failed,
+            _ => return Err(invalid("flag", "give exactly one of flag, dead and failed")),
+        };
+        let settings = if r.settings_json.is_empty() {
+            None
+        } else {
+            if r.settings_json.len() > MAX_SETTINGS_JSON {
+                return Err(invalid("settings_json", format!("longer than {MAX_SETTINGS_JSON} bytes")));
+            }
+            let v: serde_json::Value =
+                serde_json::from_str(&r.settings_json).map_err(|e| invalid("settings_json", e))?;
+            if !v.is_object() {
+                return Err(invalid("settings_json", "expected a JSON object"));
+            }
+            Some(v)
+        };
+        Ok(RequeueRequest { stage, select, settings })
+    }
+}
+
+impl From<&RequeueRequest> for pb::RequeueRequest {
+    fn from(r: &RequeueRequest) -> Self {
+        let (flag, dead, failed) = match &r.select {
+            RequeueSelect::Flag(f) => (f.clone(), false, false),
+            RequeueSelect::Dead => (String::new(), true, false),
+            RequeueSelect::Failed => (String::new(), false, true),
+        };
+        pb::RequeueRequest {
+            stage: r.stage.as_str().into(),
+            flag,
+            dead,
+            failed,
+            settings_json: r.settings.as_ref().map(|v| v.to_string()).unwrap_or_default(),
+        }
     }
 }
 

@@ -48,7 +48,8 @@ pub fn write_py_float(out: &mut Vec<u8>, x: f64) {
     std::fmt::Write::write_fmt(&mut sci, format_args!("{:e}", x.abs())).expect("a float's digits fit in 40 bytes");
     let sci = &sci.buf[..sci.len];
     let e_at = sci.iter().position(|&c| c == b'e').expect("LowerExp always has an exponent");
-    let exp: i32 = std::str::from_utf8(&sci[e_at + 1..]).ok().and_then(|e| e.parse().ok()).expect("an integer exponent");
+    let exp: i32 =
+        std::str::from_utf8(&sci[e_at + 1..]).ok().and_then(|e| e.parse().ok()).expect("an integer exponent");
     let mut digits = [0u8; 24];
     let mut n = 0;
     for &c in sci[..e_at].iter().filter(|&&c| c != b'.') {

@@ -885,7 +885,9 @@ mod write {
     /// A copy of `m` whose values under `rebuilt` are `null` placeholders (keeping their position): the
     /// writer replaces those, and copying them first (the panels, the parameters) was a third of its time.
     fn copy_except(m: &Map<String, Value>, rebuilt: &[&str]) -> Map<String, Value> {
-        m.iter().map(|(k, v)| (k.clone(), if rebuilt.contains(&k.as_str()) { Value::Null } else { v.clone() })).collect()
+        m.iter()
+            .map(|(k, v)| (k.clone(), if rebuilt.contains(&k.as_str()) { Value::Null } else { v.clone() }))
+            .collect()
     }
 
     pub(super) fn spec(s: &Spec) -> Value {
@@ -987,11 +989,8 @@ mod write {
             .edges
             .iter()
             .map(|e| {
-                let mut em = old_edges
-                    .and_then(|a| a.get(e.raw_index))
-                    .and_then(Value::as_object)
-                    .cloned()
-                    .unwrap_or_default();
+                let mut em =
+                    old_edges.and_then(|a| a.get(e.raw_index)).and_then(Value::as_object).cloned().unwrap_or_default();
                 set(&mut em, "endpoints", Value::Array(vec![Value::from(e.start), Value::from(e.end)]));
                 match &e.curvature {
                     Some(c) => {

@@ -279,7 +279,16 @@ impl SimConfig {
             Self::from_2021(c)?
         } else {
             let fabric = v.as_object_mut().and_then(|o| o.remove("fabric"));
-            let mut cfg: Self = serde_json::from_value(v).map_err(|e| ConfigError::Json(e.to_string()))?;
+            // The error names the JSON path of the field that does not fit (`thresholds.slid_fraction`).
+            let mut cfg: Self = serde_path_to_error::deserialize(v).map_err(|e| {
+                let field = e.path().to_string();
+                let message = e.into_inner().to_string();
+                if field.is_empty() || field == "." {
+                    ConfigError::Json(message)
+                } else {
+                    ConfigError::Invalid { field, message }
+                }
+            })?;
             cfg.fabric = fabric.as_ref().map(FabricSpec::from_json).transpose()?;
             cfg
         };

@@ -18,6 +18,9 @@ mod stats;
 
 pub use executor::{FailureClass, StageExecutor, StageFailure, StageOutput, TaskInput};
 pub use names::{check_component, ArtifactName, NameError, MAX_NAME_LEN};
-pub use requests::{ArtifactEntry, AttemptRef, Completion, FailReport, LeaseRequest, LeasedTask, UploadHeader};
+pub use requests::{
+    ArtifactEntry, AttemptRef, Completion, FailReport, LeaseRequest, LeasedTask, RequeueRequest, RequeueSelect,
+    UploadHeader,
+};
 pub use stage::{stage_seed, Attempt, Stage, TaskId, UnknownStage};
 pub use stats::{StageStats, StatsError};

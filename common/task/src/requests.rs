@@ -65,3 +65,26 @@ pub struct LeasedTask {
     /// The lease lapses after this long without a heartbeat.
     pub lease_ms: u32,
 }
+
+/// Which finished tasks of a stage an operator puts back in the queue.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RequeueSelect {
+    /// Done with this failure flag in its stats (`slid_off`, `static_equilibrium`, ...).
+    Flag(String),
+    /// Dead letters.
+    Dead,
+    /// Done with any failure flag, or dead.
+    Failed,
+}
+
+/// An operator's request to run failed tasks of a stage again (`garmentfarm dataset requeue`), optionally
+/// with new stage settings; the stages downstream of each task run again after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RequeueRequest {
+    /// A leased stage (drape, scan, render).
+    pub stage: Stage,
+    pub select: RequeueSelect,
+    /// The stage's new settings section (a JSON object, checked by the coordinator), or none to keep each
+    /// task's current settings.
+    pub settings: Option<serde_json::Value>,
+}

@@ -249,15 +249,11 @@ impl RunConfig {
             }
             Some(_) => return Err(bad(file, "$.backoff_seconds", "expected {\"base\": s, \"max\": s}")),
         }
-        let sim = section("sim")?;
+        let (sim, scan, render) = (section("sim")?, section("scan")?, section("render")?);
         // The stage settings are checked now, not as a dead letter per garment later.
-        gf_sim::config::SimConfig::from_json(sim.clone()).map_err(|e| match e {
-            gf_sim::config::ConfigError::Invalid { field, message } => bad(file, &format!("$.sim.{field}"), message),
-            gf_sim::config::ConfigError::Json(m) => bad(file, "$.sim", m),
-        })?;
-        let (scan, render) = (section("scan")?, section("render")?);
-        crate::commands::scan::ScanSettings::from_json(&scan, None).map_err(|e| bad(file, "$.scan", e))?;
-        crate::commands::render::RenderSettings::from_json(&render).map_err(|e| bad(file, "$.render", e))?;
+        check_stage_settings(Stage::Drape, &sim, file, "$.sim")?;
+        check_stage_settings(Stage::Scan, &scan, file, "$.scan")?;
+        check_stage_settings(Stage::Render, &render, file, "$.render")?;
         Ok(Self {
             name,
             seed,
@@ -274,6 +270,24 @@ impl RunConfig {
             backoff_base_ms: base_ms,
             backoff_max_ms: max_ms,
         })
+    }
+}
+
+/// Check the settings section of a leased stage (`sim`, `scan` or `render`) as the stage code reads it; an
+/// error names `file` and the JSON path under `at` (`$.sim` in a run config, `$` for a file that is the
+/// section itself).
+pub fn check_stage_settings(stage: Stage, v: &Value, file: &str, at: &str) -> Result<(), CommandError> {
+    if !v.is_object() {
+        return Err(bad(file, at, "expected a JSON object"));
+    }
+    match stage {
+        Stage::Drape => gf_sim::config::SimConfig::from_json(v.clone()).map(drop).map_err(|e| match e {
+            gf_sim::config::ConfigError::Invalid { field, message } => bad(file, &format!("{at}.{field}"), message),
+            gf_sim::config::ConfigError::Json(m) => bad(file, at, m),
+        }),
+        Stage::Scan => crate::commands::scan::ScanSettings::from_json(v, None).map(drop).map_err(|e| bad(file, at, e)),
+        Stage::Render => crate::commands::render::RenderSettings::from_json(v).map(drop).map_err(|e| bad(file, at, e)),
+        Stage::Sample => Err(bad(file, at, "sampling has no stage settings to change")),
     }
 }
 

@@ -14,13 +14,22 @@ use crate::CommandError;
 use gf_proto::Error;
 use gf_task::{
     stage_seed, ArtifactEntry, ArtifactName, Attempt, AttemptRef, Completion, FailReport, LeaseRequest, LeasedTask,
-    Stage, TaskId,
+    RequeueRequest, RequeueSelect, Stage, TaskId,
 };
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
+
+/// What a requeue put back in the queue.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RequeueOutcome {
+    /// Garments whose task runs again, in garment order.
+    pub garments: Vec<String>,
+    /// Tasks of later stages that run again after them.
+    pub downstream: usize,
+}
 
 /// A run of the farm: its plan, its state, its store.
 #[derive(Debug)]
@@ -222,7 +231,8 @@ impl Farm {
         LeasedTask {
             at: AttemptRef { task: t.id.clone(), attempt: Attempt(attempt) },
             seed: stage_seed(g.seed, t.id.stage),
-            config: self.config().stage_config(t.id.stage).clone(),
+            // A requeued task may carry settings of its own.
+            config: t.rec.settings.clone().unwrap_or_else(|| self.config().stage_config(t.id.stage).clone()),
             inputs,
             lease_ms: st.policy.lease.as_millis() as u32,
         }
@@ -393,6 +403,43 @@ impl Farm {
         self.wakeup.notify_waiters();
         self.commit.wait_blocking(ticket).map_err(storage)?;
         Ok(true)
+    }
+
+    /// Put the failed tasks that `req` selects back in the queue (with its settings, checked here as the run
+    /// config's section is), and the later stages of their garments back to waiting; durable when this
+    /// returns. The run is no longer finished until they are done again.
+    pub async fn requeue(&self, req: &RequeueRequest) -> Result<RequeueOutcome, Error> {
+        if !self.config().has(req.stage) || !req.stage.is_leased() {
+            return Err(Error::InvalidArgument(format!("stage: this run has no leased stage `{}`", req.stage)));
+        }
+        if let Some(v) = &req.settings {
+            super::config::check_stage_settings(req.stage, v, "settings", "$")
+                .map_err(|e| Error::InvalidArgument(e.to_string()))?;
+        }
+        let reason = match &req.select {
+            RequeueSelect::Flag(f) => format!("flag {f}"),
+            RequeueSelect::Dead => "dead".into(),
+            RequeueSelect::Failed => "failed".into(),
+        };
+        let (outcome, ticket) = {
+            let mut st = self.lock();
+            let picked = st.requeue_candidates(req.stage, &req.select);
+            let mut garments: Vec<String> = picked.iter().map(|&i| st.tasks[i].id.garment.clone()).collect();
+            garments.sort();
+            if picked.is_empty() {
+                return Ok(RequeueOutcome { garments, downstream: 0 });
+            }
+            let config = self.config();
+            let run = |s: Stage| config.stage_config(s).clone();
+            let mut writes = Vec::new();
+            let downstream = st.requeue(&picked, &reason, req.settings.as_ref(), &run, Instant::now(), &mut writes)?;
+            self.frozen_written.store(false, Ordering::Release);
+            (RequeueOutcome { garments, downstream }, self.commit.submit(writes))
+        };
+        self.wakeup.notify_waiters();
+        self.commit.wait(ticket).await.map_err(storage)?;
+        info!(stage = %req.stage, reason, garments = outcome.garments.len(), downstream = outcome.downstream, "requeued");
+        Ok(outcome)
     }
 
     /// Whether sampling still has work (ready or backing off).

@@ -47,6 +47,22 @@ pub fn build(plan: &Plan, st: &State) -> Value {
     for t in &st.tasks {
         let sec = sections.get_mut(&t.id.stage).expect("stage of the run");
         let name = &t.id.garment;
+        // A requeued task: the settings it runs with now, and what it was before (`dataset requeue`).
+        if let Some(settings) = &t.rec.settings {
+            sec.records.entry("settings".into()).or_default().insert(name.clone(), settings.clone());
+        }
+        if !t.rec.requeued.is_empty() {
+            let history: Vec<Value> = t
+                .rec
+                .requeued
+                .iter()
+                .map(|r| {
+                    json!({"at_unix_ms": r.at_ms, "reason": r.reason, "state": r.state, "attempt": r.attempt,
+                        "fails": r.fails, "settings": r.settings})
+                })
+                .collect();
+            sec.records.entry("requeued".into()).or_default().insert(name.clone(), Value::Array(history));
+        }
         match &t.rec.state {
             TaskState::Done { stats, .. } => {
                 for f in &stats.fails {

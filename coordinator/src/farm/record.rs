@@ -57,6 +57,23 @@ pub struct ErrorEntry {
     pub worker: String,
 }
 
+/// A finished result put back in the queue (`garmentfarm dataset requeue`): what it was, kept as history.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Requeued {
+    /// When (Unix milliseconds).
+    pub at_ms: u64,
+    /// Why: `flag <name>`, `dead`, `failed`, or `upstream <stage> requeued` for a later stage.
+    pub reason: String,
+    /// The state it left: `done`, `dead` or `skipped`.
+    pub state: String,
+    /// The accepted attempt (0 when none was).
+    pub attempt: u32,
+    /// Its failure flags.
+    pub fails: Vec<String>,
+    /// The stage settings it ran with.
+    pub settings: serde_json::Value,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaskRecord {
     pub state: TaskState,
@@ -65,11 +82,17 @@ pub struct TaskRecord {
     /// Attempts held against the task (abandoned ones are not).
     pub held: u32,
     pub errors: Vec<ErrorEntry>,
+    /// The task's own stage settings, when a requeue gave it new ones (none: the run config's section).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<serde_json::Value>,
+    /// Earlier results of the task that were put back in the queue, oldest first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub requeued: Vec<Requeued>,
 }
 
 impl TaskRecord {
     pub fn new(state: TaskState) -> Self {
-        Self { state, attempts: 0, held: 0, errors: Vec::new() }
+        Self { state, attempts: 0, held: 0, errors: Vec::new(), settings: None, requeued: Vec::new() }
     }
 
     pub fn encode(&self) -> Vec<u8> {

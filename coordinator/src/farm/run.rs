@@ -158,7 +158,17 @@ pub fn run_local(
     }
     let paths = FarmPaths::new(dataset, opts.db.as_deref());
     let farm = open_farm(&paths, config, &leased)?;
-    check_executors(farm.config(), &leased)?;
+    run_opened(farm, start, opts, registry)
+}
+
+/// Run an opened farm (a fresh, resumed or requeued run) on this machine until it is complete.
+pub fn run_opened(
+    farm: Arc<Farm>,
+    start: Instant,
+    opts: &RunOptions,
+    registry: Registry,
+) -> Result<RunReport, CommandError> {
+    check_executors(farm.config(), &registry.stages())?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()

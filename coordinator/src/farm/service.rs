@@ -9,7 +9,7 @@ use super::core::Farm;
 use super::status::{snapshot, TaskList};
 use gf_proto::auth::identity;
 use gf_proto::{pb, Error};
-use gf_task::{ArtifactName, AttemptRef, Completion, FailReport, LeaseRequest, UploadHeader};
+use gf_task::{ArtifactName, AttemptRef, Completion, FailReport, LeaseRequest, RequeueRequest, UploadHeader};
 use std::pin::Pin;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -161,6 +161,18 @@ impl pb::farm_server::Farm for FarmService {
         let dead = self.farm.fail(r).instrument(span.clone()).await?;
         span.in_scope(|| tracing::info!(class, error = %message, dead, "attempt failed"));
         Ok(Response::new(pb::FailResponse { dead }))
+    }
+
+    async fn requeue(&self, request: Request<pb::RequeueRequest>) -> Result<Response<pb::RequeueResponse>, Status> {
+        let id = identity(&request)?;
+        // An operator's call: a worker's own token may run tasks, not choose which run again.
+        if let Some(w) = id.worker() {
+            return Err(Error::PermissionDenied(format!("worker `{w}`'s token may not requeue tasks")).into());
+        }
+        let req = RequeueRequest::try_from(request.into_inner())?;
+        let span = info_span!("rpc", method = "requeue", stage = %req.stage);
+        let r = self.farm.requeue(&req).instrument(span).await?;
+        Ok(Response::new(pb::RequeueResponse { garments: r.garments, downstream: r.downstream as u32 }))
     }
 
     async fn status(&self, request: Request<pb::StatusRequest>) -> Result<Response<pb::StatusResponse>, Status> {

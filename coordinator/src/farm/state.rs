@@ -3,10 +3,10 @@
 //! that make it durable; `Farm` (core.rs) queues them for group commit under the same lock, so the durable
 //! order is the in-memory order.
 
-use super::record::{task_key, ErrorEntry, TaskRecord, TaskState};
+use super::record::{task_key, ErrorEntry, Requeued, TaskRecord, TaskState};
 use super::store::Write;
 use gf_proto::Error;
-use gf_task::{ArtifactEntry, AttemptRef, FailReport, FailureClass, Stage, StageStats, TaskId};
+use gf_task::{ArtifactEntry, AttemptRef, FailReport, FailureClass, RequeueSelect, Stage, StageStats, TaskId};
 use rand::Rng;
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, VecDeque};
@@ -396,6 +396,93 @@ impl State {
             out.push((self.tasks[i].id.clone(), attempt, dead));
         }
         out
+    }
+
+    /// The tasks of `stage` that `select` picks, in garment order.
+    pub fn requeue_candidates(&self, stage: Stage, select: &RequeueSelect) -> Vec<usize> {
+        let flagged = |stats: &StageStats| match select {
+            RequeueSelect::Flag(f) => stats.fails.iter().any(|x| x == f),
+            RequeueSelect::Failed => !stats.fails.is_empty(),
+            RequeueSelect::Dead => false,
+        };
+        (0..self.tasks.len())
+            .filter(|&i| self.tasks[i].id.stage == stage)
+            .filter(|&i| match &self.tasks[i].rec.state {
+                TaskState::Done { stats, .. } => flagged(stats),
+                TaskState::Dead => matches!(select, RequeueSelect::Dead | RequeueSelect::Failed),
+                _ => false,
+            })
+            .collect()
+    }
+
+    /// Put the finished tasks `picked` back in the queue, with `settings` (or the settings they had; `run`
+    /// is the run config's section of each stage, recorded in the history when a task had none of its own),
+    /// and every later stage of their garments back to waiting. The result each had is kept in its
+    /// `requeued` history. Refused while an attempt of one of these tasks is being landed.
+    pub fn requeue(
+        &mut self,
+        picked: &[usize],
+        reason: &str,
+        settings: Option<&serde_json::Value>,
+        run: &dyn Fn(Stage) -> serde_json::Value,
+        now: Instant,
+        writes: &mut Vec<Write>,
+    ) -> Result<usize, Error> {
+        let mut downstream = Vec::new();
+        for &i in picked {
+            let mut stack = self.tasks[i].children.clone();
+            while let Some(c) = stack.pop() {
+                stack.extend(self.tasks[c].children.iter().copied());
+                downstream.push(c);
+            }
+        }
+        if let Some(&i) = picked.iter().chain(&downstream).find(|&&i| self.tasks[i].completing) {
+            return Err(Error::Busy(format!("task {}: an attempt is being completed; try again", self.tasks[i].id)));
+        }
+        let at_ms = unix_ms();
+        for &i in picked {
+            self.reset(i, at_ms, reason.to_owned(), run);
+            if let Some(s) = settings {
+                self.tasks[i].rec.settings = Some(s.clone());
+            }
+            self.tasks[i].rec.state = TaskState::Ready { not_before_ms: 0 };
+            self.queue(i, now, now);
+            self.put(i, writes);
+        }
+        let mut again = 0;
+        for c in downstream {
+            if matches!(self.tasks[c].rec.state, TaskState::Waiting) {
+                continue;
+            }
+            let up = self.tasks[c].id.stage.upstream().map_or("", Stage::as_str);
+            self.reset(c, at_ms, format!("upstream {up} requeued"), run);
+            self.tasks[c].rec.state = TaskState::Waiting;
+            self.put(c, writes);
+            again += 1;
+        }
+        self.generation += 1;
+        Ok(again)
+    }
+
+    /// Record what task `i` was in its history and take it out of every queue, as not yet finished.
+    fn reset(&mut self, i: usize, at_ms: u64, reason: String, run: &dyn Fn(Stage) -> serde_json::Value) {
+        let t = &mut self.tasks[i];
+        let (attempt, fails) = match &t.rec.state {
+            TaskState::Done { attempt, stats, .. } => (*attempt, stats.fails.clone()),
+            _ => (0, Vec::new()),
+        };
+        if t.rec.state.is_terminal() {
+            self.remaining += 1;
+        }
+        let settings = t.rec.settings.clone().unwrap_or_else(|| run(t.id.stage));
+        t.rec.requeued.push(Requeued { at_ms, reason, state: t.rec.state.name().into(), attempt, fails, settings });
+        // A fresh budget of attempts; attempt numbers go on, so an old lease can never deliver again.
+        t.rec.held = 0;
+        t.deadline = None;
+        self.leased.remove(&i);
+        if let Some(q) = self.ready.get_mut(&t.id.stage) {
+            q.remove(&i);
+        }
     }
 
     /// Tasks finished per second over the last minute.

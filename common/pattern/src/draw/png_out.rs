@@ -163,7 +163,11 @@ mod tests {
             let noise: Vec<u8> = (0..w * h * 4)
                 .map(|i| {
                     state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                    if i % 4 == 3 { 255 } else { (state >> 24) as u8 }
+                    if i % 4 == 3 {
+                        255
+                    } else {
+                        (state >> 24) as u8
+                    }
                 })
                 .collect();
             assert_eq!(encode_rgb_png(&noise, w, h).unwrap(), crate_png(&noise, w, h), "noise {w} x {h}");
@@ -186,7 +190,10 @@ mod tests {
         assert_eq!(big.to_png().unwrap(), b);
         assert_eq!(small.to_png().unwrap(), a);
         assert_eq!(big.to_png().unwrap(), b);
-        assert_eq!(crate_png(small.rasterise().unwrap().data(), small.width.ceil() as u32, small.height.ceil() as u32), a);
+        assert_eq!(
+            crate_png(small.rasterise().unwrap().data(), small.width.ceil() as u32, small.height.ceil() as u32),
+            a
+        );
     }
 }
 

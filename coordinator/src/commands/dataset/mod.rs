@@ -1,7 +1,9 @@
 //! `garmentfarm dataset <verb>`: tools for a finished dataset (ours or one in the original 2021 layout),
-//! one module per verb. Each reads the dataset through `crate::dataset::index::DatasetIndex`.
+//! one module per verb. Each reads the dataset through `crate::dataset::index::DatasetIndex`, except
+//! `requeue`, which reopens the farm run that made it.
 
 pub mod merge;
+pub mod requeue;
 pub mod sheet;
 pub mod split;
 pub mod stats;
@@ -64,6 +66,7 @@ pub fn run(cmd: DatasetCommand) -> Result<(), CommandError> {
             let pages: Vec<String> = r.pages.iter().map(|p| p.display().to_string()).collect();
             println!("{} garments on {} pages: {}", r.garments, pages.len(), pages.join(", "));
         }
+        DatasetCommand::Requeue(a) => requeue::run(&a)?,
         DatasetCommand::Stats(a) => {
             let r = stats::stats(&a.dir, &a.output)?;
             println!("wrote {} and {} ({} plots)", r.markdown.display(), r.html.display(), r.plots);
