@@ -1,6 +1,10 @@
 //! `garmentfarm dataset ...` on small generated datasets: validate finds and names each corruption (and reads
 //! the original 2021 layout), split is deterministic, stratified and covers every clean garment once, merge
-//! keeps its inputs unchanged and its output validates clean, sheet and stats draw what the dataset holds.
+//! keeps its inputs unchanged and its output validates clean, sheet and stats draw what the dataset holds,
+//! requeue (`dataset_tools/requeue.rs`) re-drapes exactly the flagged garments.
+
+#[path = "dataset_tools/requeue.rs"]
+mod requeue;
 
 use garmentfarm::commands::dataset::validate::{validate, Problem, ValidateOptions};
 use gf_tests::{garmentfarm, read_json, tree};
