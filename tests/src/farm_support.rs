@@ -1,5 +1,5 @@
 //! Support of the farm tests: a deterministic test executor for the leased stages (a test double: it writes
-//! files derived from its inputs and seed, and sleeps `GF_TEST_SLEEP_MS` so that kills land mid-task), and
+//! files derived from its inputs, settings and seed, and sleeps `GF_TEST_SLEEP_MS` so that kills land mid-task), and
 //! helpers to run coordinator and worker processes on loopback, bounded in time.
 
 use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskInput};
@@ -13,8 +13,8 @@ fn fnv(h: u64, bytes: &[u8]) -> u64 {
     bytes.iter().fold(h, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// A stand-in for the real drape / scan / render: output bytes are a pure function of the input bytes and
-/// the seed, so datasets can be compared byte for byte across runs.
+/// A stand-in for the real drape / scan / render: output bytes are a pure function of the input bytes, the
+/// stage settings and the seed, so datasets can be compared byte for byte across runs.
 #[derive(Debug)]
 pub struct TestStage(pub Stage);
 
@@ -27,6 +27,8 @@ impl StageExecutor for TestStage {
             progress();
         }
         let mut h = fnv(0xcbf2_9ce4_8422_2325, &task.seed.to_le_bytes());
+        // The stage settings too: a task requeued with new settings delivers other bytes.
+        h = fnv(h, task.config.to_string().as_bytes());
         for (name, path) in &task.inputs {
             let bytes = std::fs::read(path).map_err(|e| StageFailure::retryable(format!("{}: {e}", path.display())))?;
             h = fnv(fnv(h, name.as_bytes()), &bytes);

@@ -285,3 +285,91 @@ fn a_terminated_worker_gives_its_lease_back_and_exits_cleanly() {
     assert!(matches!(state, TaskState::Done { attempt: a2, .. } if a2 > attempt), "{state:?}");
     assert_eq!(errors.first(), Some(&("abandoned".to_owned(), "A".to_owned())), "{errors:?}");
 }
+
+/// Every file of a dataset folder as (relative path, bytes).
+fn files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    gf_tests::tree(dir).into_iter().collect()
+}
+
+#[test]
+fn requeue_over_grpc_runs_the_flagged_drapes_again_with_new_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(d, &config());
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut coord =
+        Proc::start(&bin(), &coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0"), &d.join("c.log"), &[]);
+    let addr = read_addr(&addr_file, &mut coord);
+    let mut a = Proc::start(&bin(), &worker_args(&addr, &token, "A", &d.join("sa")), &d.join("a.log"), &[]);
+    assert!(a.wait(LIMIT).success(), "worker A:\n{}", a.log_text());
+    let props_file = data.join("dataset_properties.json");
+    let frozen = || {
+        let p: Value = serde_json::from_slice(&std::fs::read(&props_file).ok()?).ok()?;
+        (p["frozen"] == true).then_some(p)
+    };
+    let props = wait_for("the frozen properties", LIMIT, frozen);
+    let flagged: Vec<String> = props["sim"]["stats"]["fails"]["static_equilibrium"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_owned())
+        .collect();
+    assert!(!flagged.is_empty() && flagged.len() < 6, "the test drape flags some of the 6 garments: {flagged:?}");
+    let before = files(&data);
+
+    let sim = d.join("sim.json");
+    std::fs::write(&sim, r#"{"max_steps": 900}"#).unwrap();
+    let url = format!("http://{addr}");
+    let requeue = |extra: &[&str]| -> std::process::ExitStatus {
+        let mut args: Vec<String> = ["dataset", "requeue", "--coordinator", &url, "--stage", "drape"]
+            .iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(["--token-file".into(), token.display().to_string()]);
+        let mut p = Proc::start(&bin(), &args, &d.join("requeue.log"), &[]);
+        p.wait(LIMIT)
+    };
+    // A bad settings file never reaches the coordinator; nothing matched changes nothing.
+    std::fs::write(d.join("bad.json"), r#"{"max_steps": -1}"#).unwrap();
+    assert_eq!(requeue(&["--flag", "static_equilibrium", "--sim", &d.join("bad.json").display().to_string()]).code(), Some(2));
+    assert!(requeue(&["--flag", "slid_off"]).success());
+    assert_eq!(files(&data), before, "nothing changed yet");
+    assert!(requeue(&["--flag", "static_equilibrium", "--sim", &sim.display().to_string()]).success());
+    // The run is open again until a worker has run them.
+    let mut b = Proc::start(&bin(), &worker_args(&addr, &token, "B", &d.join("sb")), &d.join("b.log"), &[]);
+    assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    let done = task_events(&b, "completion acknowledged");
+    let mut want: Vec<(String, u32)> = flagged
+        .iter()
+        .flat_map(|g| ["drape", "scan", "render"].map(|s| (format!("{g}/{s}"), 2)))
+        .collect();
+    want.sort();
+    let mut got = done.clone();
+    got.sort();
+    assert_eq!(got, want, "B ran exactly the flagged garments' drape, scan and render, as attempt 2");
+    // The coordinator rewrites the properties within half a second of a change.
+    let props = wait_for("the properties frozen again with the history", LIMIT, || {
+        frozen().filter(|p| p["sim"]["stats"]["requeued"].is_object())
+    });
+    coord.signal("TERM");
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+    for g in &flagged {
+        assert_eq!(props["sim"]["stats"]["settings"][g], json!({"max_steps": 900}), "{g}");
+        assert_eq!(props["sim"]["stats"]["requeued"][g][0]["fails"], json!(["static_equilibrium"]), "{g}");
+        let (state, _) = task_record(&data, &format!("{g}/drape"));
+        assert!(matches!(state, TaskState::Done { attempt: 2, .. }), "{g}: {state:?}");
+    }
+    let after = files(&data);
+    assert_eq!(before.keys().collect::<Vec<_>>(), after.keys().collect::<Vec<_>>());
+    for (path, bytes) in &before {
+        let garment = path.split('/').next().unwrap();
+        if path != "dataset_properties.json" && !flagged.iter().any(|g| g == garment) {
+            assert_eq!(&after[path], bytes, "{path} is untouched");
+        }
+    }
+    for g in &flagged {
+        assert_ne!(after[&format!("{g}/{g}_sim.obj")], before[&format!("{g}/{g}_sim.obj")], "{g} draped again");
+    }
+}
