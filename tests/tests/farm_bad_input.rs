@@ -162,6 +162,42 @@ fn a_per_worker_token_acts_only_as_its_worker() {
 }
 
 #[test]
+fn requeue_needs_the_shared_token_and_valid_arguments_and_otherwise_changes_nothing() {
+    let s = Served::start(None);
+    let req = |flag: &str, dead: bool, failed: bool, stage: &str, settings: &str| pb::RequeueRequest {
+        stage: stage.into(),
+        flag: flag.into(),
+        dead,
+        failed,
+        settings_json: settings.into(),
+    };
+    let generation = s.farm.with_state(|st| st.generation);
+    let mut anyone = s.client(None);
+    assert_eq!(code(s.rt.block_on(anyone.requeue(req("", true, false, "drape", "")))), Code::Unauthenticated);
+    let mut w9 = s.client(Some(W9_TOKEN));
+    assert_eq!(code(s.rt.block_on(w9.requeue(req("", true, false, "drape", "")))), Code::PermissionDenied);
+    let mut op = s.client(Some(TOKEN));
+    let bad = [
+        req("", false, false, "drape", ""),
+        req("slid_off", true, false, "drape", ""),
+        req("", true, false, "sample", ""),
+        req("", true, false, "render", ""),
+        req("../x", false, false, "drape", ""),
+        req("", true, false, "drape", "[1]"),
+        req("", true, false, "drape", r#"{"max_stepz": 1}"#),
+    ];
+    for r in bad {
+        let what = format!("{r:?}");
+        assert_eq!(code(s.rt.block_on(op.requeue(r))), Code::InvalidArgument, "{what}");
+    }
+    assert_eq!(s.farm.with_state(|st| st.generation), generation, "nothing changed");
+    // Nothing is finished yet: a valid request matches nothing.
+    let r = s.rt.block_on(op.requeue(req("", false, true, "drape", r#"{"max_steps": 5}"#))).unwrap().into_inner();
+    assert!(r.garments.is_empty() && r.downstream == 0, "{r:?}");
+    assert_eq!(s.farm.with_state(|st| st.generation), generation);
+}
+
+#[test]
 fn a_lease_belongs_to_its_worker_and_every_call_from_another_is_denied_and_changes_nothing() {
     // A long lease: nothing here may lapse on a loaded machine.
     let s = Served::start_with(None, 600.0);
