@@ -381,6 +381,19 @@ pub struct BenchSampleArgs {
     /// Designs per measurement when files are written.
     #[arg(long, default_value_t = 500)]
     pub file_count: u64,
+    /// Designs of the whole-process figure: this binary run as `--threads 1 sample TEMPLATE --count N`.
+    #[arg(long, default_value_t = 2000)]
+    pub process_count: u64,
+    /// Runs of the whole-process figure (best and median are reported).
+    #[arg(long, default_value_t = 5)]
+    pub process_repeat: usize,
+    /// Template of the whole-process figure (default: the reference `tee.json` when present, else the
+    /// built-in `tee_basic`).
+    #[arg(long)]
+    pub process_template: Option<PathBuf>,
+    /// Only the whole-process figure.
+    #[arg(long)]
+    pub process_only: bool,
 }
 
 #[derive(Debug, Args)]

@@ -333,7 +333,10 @@ fn requeue_over_grpc_runs_the_flagged_drapes_again_with_new_settings() {
     };
     // A bad settings file never reaches the coordinator; nothing matched changes nothing.
     std::fs::write(d.join("bad.json"), r#"{"max_steps": -1}"#).unwrap();
-    assert_eq!(requeue(&["--flag", "static_equilibrium", "--sim", &d.join("bad.json").display().to_string()]).code(), Some(2));
+    assert_eq!(
+        requeue(&["--flag", "static_equilibrium", "--sim", &d.join("bad.json").display().to_string()]).code(),
+        Some(2)
+    );
     assert!(requeue(&["--flag", "slid_off"]).success());
     assert_eq!(files(&data), before, "nothing changed yet");
     assert!(requeue(&["--flag", "static_equilibrium", "--sim", &sim.display().to_string()]).success());
@@ -341,10 +344,8 @@ fn requeue_over_grpc_runs_the_flagged_drapes_again_with_new_settings() {
     let mut b = Proc::start(&bin(), &worker_args(&addr, &token, "B", &d.join("sb")), &d.join("b.log"), &[]);
     assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
     let done = task_events(&b, "completion acknowledged");
-    let mut want: Vec<(String, u32)> = flagged
-        .iter()
-        .flat_map(|g| ["drape", "scan", "render"].map(|s| (format!("{g}/{s}"), 2)))
-        .collect();
+    let mut want: Vec<(String, u32)> =
+        flagged.iter().flat_map(|g| ["drape", "scan", "render"].map(|s| (format!("{g}/{s}"), 2))).collect();
     want.sort();
     let mut got = done.clone();
     got.sort();

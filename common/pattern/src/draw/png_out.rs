@@ -17,18 +17,68 @@ thread_local! {
 impl Drawing {
     /// RGBA8 pixels (opaque) of the drawing, or `None` if the canvas is empty or absurdly large.
     pub fn rasterise(&self) -> Option<Pixmap> {
-        self.rasterise_on(Vec::new())
+        let mut pm = self.canvas(Vec::new())?;
+        pm.fill(Color::WHITE);
+        self.draw(&mut pm);
+        Some(pm)
     }
 
-    /// [`Self::rasterise`] on the memory of `buf` (its contents do not matter).
-    fn rasterise_on(&self, mut buf: Vec<u8>) -> Option<Pixmap> {
+    /// A canvas of the drawing's size on the memory of `buf` (its contents are left as they are).
+    fn canvas(&self, mut buf: Vec<u8>) -> Option<Pixmap> {
         let (w, h) = (self.width.ceil() as u32, self.height.ceil() as u32);
         if w == 0 || h == 0 || w > MAX_SIDE_PX || h > MAX_SIDE_PX {
             return None;
         }
         buf.resize(w as usize * h as usize * 4, 0);
-        let mut pm = Pixmap::from_vec(buf, tiny_skia::IntSize::from_wh(w, h)?)?;
-        pm.fill(Color::WHITE);
+        Pixmap::from_vec(buf, tiny_skia::IntSize::from_wh(w, h)?)
+    }
+
+    /// The pixel boxes `[x0, y0, x1, y1)` outside which drawing leaves the white canvas untouched: each
+    /// panel's outline box (a Bezier curve stays inside its control points) and each label's, widened by
+    /// `INK_PAD_PX`, clipped to the canvas.
+    fn ink_boxes(&self, w: u32, h: u32) -> Vec<[usize; 4]> {
+        let mut boxes = Vec::with_capacity(self.panels.len() * 2);
+        let mut add = |x0: f64, y0: f64, x1: f64, y1: f64| {
+            let pad = INK_PAD_PX;
+            let cx = |x: f64| x.clamp(0.0, w as f64) as usize;
+            let cy = |y: f64| y.clamp(0.0, h as f64) as usize;
+            let b = [cx((x0 - pad).floor()), cy((y0 - pad).floor()), cx((x1 + pad).ceil()), cy((y1 + pad).ceil())];
+            if b[0] < b[2] && b[1] < b[3] {
+                boxes.push(b);
+            }
+        };
+        for p in &self.panels {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            let mut take = |v: &crate::math::Vec2| {
+                lo = [lo[0].min(v.x), lo[1].min(v.y)];
+                hi = [hi[0].max(v.x), hi[1].max(v.y)];
+            };
+            for c in &p.path {
+                match c {
+                    PathCmd::Move(a) | PathCmd::Line(a) => take(a),
+                    PathCmd::Quad(c, a) => [c, a].into_iter().for_each(&mut take),
+                    PathCmd::Cubic(c, e, a) => [c, e, a].into_iter().for_each(&mut take),
+                }
+            }
+            if lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite() {
+                add(lo[0], lo[1], hi[0], hi[1]);
+            } else {
+                // Not a finite outline: no box can bound what tiny-skia does with it.
+                add(0.0, 0.0, w as f64, h as f64);
+            }
+            for l in &p.labels {
+                let (size, _) = text_size(l.size_px);
+                let line = size.val() as f64;
+                let width: usize = l.text.chars().map(|ch| glyph(ch, size).map_or(0, |r| r.width())).sum();
+                // `draw_text`: the glyph boxes start at the rounded pen and 0.8 of a line above the baseline.
+                add(l.at.x, l.at.y - 0.8 * line, l.at.x + width as f64, l.at.y + 0.2 * line);
+            }
+        }
+        boxes
+    }
+
+    /// Draw the panels and labels on a canvas whose ink boxes are white.
+    fn draw(&self, pm: &mut Pixmap) {
         let mut fill = Paint { anti_alias: true, ..Paint::default() };
         let [r, g, b] = PANEL_FILL;
         fill.set_color_rgba8(r, g, b, 255);
@@ -53,23 +103,57 @@ impl Drawing {
                 pm.stroke_path(&path, &ink, &stroke, Transform::identity(), None);
             }
             for l in &p.labels {
-                draw_text(&mut pm, &l.text, l.at.x, l.at.y, l.rgb, l.size_px);
+                draw_text(pm, &l.text, l.at.x, l.at.y, l.rgb, l.size_px);
             }
         }
-        Some(pm)
     }
 
     /// PNG bytes (8-bit RGB, `Sub` filter, fdeflate): the bytes the `png` crate's `write_image_data` writes
     /// with `Compression::Fast` (tested against it), made in one pass over the canvas. Going through the crate
     /// needs the whole RGB image first, and the RGBA-to-RGB copy, the filter pass and their buffers were a
     /// fifth of `garmentfarm sample`'s whole-process time.
+    ///
+    /// Only the ink boxes are made white, drawn on and read back; every other pixel is white by
+    /// construction. Most of a pattern's canvas is margins and gaps between panels, and filling and reading
+    /// a 2 MB canvas through memory was a fifth of the whole-process time.
     pub fn to_png(&self) -> Option<Vec<u8>> {
         let canvas = CANVAS.with(|c| std::mem::take(&mut *c.borrow_mut()));
-        let pm = self.rasterise_on(canvas)?;
-        let out = encode_rgb_png(pm.data(), pm.width(), pm.height());
+        let mut pm = self.canvas(canvas)?;
+        let (w, h) = (pm.width(), pm.height());
+        let boxes = self.ink_boxes(w, h);
+        let stride = w as usize * 4;
+        let data = pm.data_mut();
+        for b in &boxes {
+            for y in b[1]..b[3] {
+                data[y * stride + b[0] * 4..y * stride + b[2] * 4].fill(255);
+            }
+        }
+        self.draw(&mut pm);
+        let out = encode_png_rows(w, h, |y, rgb| {
+            rgb.fill(255);
+            let row = &pm.data()[y * stride..(y + 1) * stride];
+            for b in boxes.iter().filter(|b| (b[1]..b[3]).contains(&y)) {
+                rgba_row_to_rgb(&row[b[0] * 4..b[2] * 4], &mut rgb[b[0] * 3..b[2] * 3]);
+            }
+        });
         CANVAS.with(|c| *c.borrow_mut() = pm.take());
         out
     }
+}
+
+/// How far past a panel's outline box or a label's glyph boxes drawing may reach (px): the anti-aliased
+/// hairline outline and fill edges reach 1 px, a miter join of the 1 px stroke at most 2 (limit 4 x half
+/// the width); 4 leaves room.
+const INK_PAD_PX: f64 = 4.0;
+
+/// The bitmap font size standing in for an SVG font size, and its line height (px).
+fn text_size(size_px: u32) -> (RasterHeight, f64) {
+    let size = if size_px >= 24 { RasterHeight::Size24 } else { RasterHeight::Size20 };
+    (size, size.val() as f64)
+}
+
+fn glyph(ch: char, size: RasterHeight) -> Option<noto_sans_mono_bitmap::RasterizedChar> {
+    get_raster(ch, FontWeight::Regular, size).or_else(|| get_raster('?', FontWeight::Regular, size))
 }
 
 /// Opaque RGBA8 rows to the RGB bytes of a PNG row, `out.len() / 3` pixels. Four pixels at a time as one
@@ -88,22 +172,25 @@ fn rgba_row_to_rgb(rgba: &[u8], out: &mut [u8]) {
     }
 }
 
-/// The PNG of opaque RGBA8 pixels as 8-bit RGB, as `png::Encoder` with `Compression::Fast` and
-/// `FilterType::Sub` writes it: header by the crate, one zlib stream from `fdeflate` fed row by row (filter
-/// byte + filtered row per call, as the crate feeds it, since the stream depends on how it is fed), the
-/// crate's stored-only fallback when deflate would be larger, IDAT chunks of at most 2^31 - 1 bytes.
-pub fn encode_rgb_png(rgba: &[u8], width: u32, height: u32) -> Option<Vec<u8>> {
+/// The PNG of RGB rows (`row(y, out)` writes row y; each is asked for once, or twice for the stored
+/// fallback) as `png::Encoder` with `Compression::Fast` and `FilterType::Sub` writes that image: header by the
+/// crate, one zlib stream from `fdeflate` fed row by row (filter byte + filtered row per call, as the crate
+/// feeds it, since the stream depends on how it is fed), the crate's stored-only fallback when deflate would
+/// be larger, IDAT chunks of at most 2^31 - 1 bytes.
+fn encode_png_rows(width: u32, height: u32, mut row: impl FnMut(usize, &mut [u8])) -> Option<Vec<u8>> {
     let row_len = width as usize * 3;
-    if rgba.len() != width as usize * height as usize * 4 || row_len == 0 {
+    if row_len == 0 || height == 0 {
         return None;
     }
     let mut rgb = vec![0u8; row_len];
     let mut filtered = vec![0u8; row_len + 1];
     // Filter type 1 (Sub, SPEC PNG 9.2): each byte minus the byte 3 before it (one pixel left).
     filtered[0] = 1;
-    let mut deflate = fdeflate::Compressor::new(std::io::Cursor::new(Vec::new())).ok()?;
-    for row in rgba.chunks_exact(width as usize * 4) {
-        rgba_row_to_rgb(row, &mut rgb);
+    // Sized for a mostly white drawing (about a tenth of the raw size), so it rarely grows.
+    let mut deflate =
+        fdeflate::Compressor::new(std::io::Cursor::new(Vec::with_capacity(row_len * height as usize / 8))).ok()?;
+    for y in 0..height as usize {
+        row(y, &mut rgb);
         let f = &mut filtered[1..];
         f[..3].copy_from_slice(&rgb[..3]);
         for ((o, &a), &b) in f[3..].iter_mut().zip(&rgb[3..]).zip(&rgb[..row_len - 3]) {
@@ -115,8 +202,8 @@ pub fn encode_rgb_png(rgba: &[u8], width: u32, height: u32) -> Option<Vec<u8>> {
     if zlib.len() > fdeflate::StoredOnlyCompressor::<()>::compressed_size((row_len + 1) * height as usize) {
         // The crate's fallback: unfiltered rows, stored.
         let mut stored = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new())).ok()?;
-        for row in rgba.chunks_exact(width as usize * 4) {
-            rgba_row_to_rgb(row, &mut rgb);
+        for y in 0..height as usize {
+            row(y, &mut rgb);
             stored.write_data(&[0]).ok()?;
             stored.write_data(&rgb).ok()?;
         }
@@ -136,9 +223,47 @@ pub fn encode_rgb_png(rgba: &[u8], width: u32, height: u32) -> Option<Vec<u8>> {
     Some(out)
 }
 
+/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20). Public for
+/// the other pictures with text (the dataset contact sheets), so there is one bundled font and one text routine.
+pub fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
+    let (size, h) = text_size(size_px);
+    let (w, ph) = (pm.width() as i64, pm.height() as i64);
+    let data = pm.data_mut();
+    let mut pen = x;
+    for ch in text.chars() {
+        let Some(raster) = glyph(ch, size) else { continue };
+        // The raster box spans the full line height; its baseline sits about 0.8 of the way down.
+        let top = (y - 0.8 * h).round() as i64;
+        let left = pen.round() as i64;
+        for (ry, row) in raster.raster().iter().enumerate() {
+            for (rx, &a) in row.iter().enumerate() {
+                let (px, py) = (left + rx as i64, top + ry as i64);
+                if a == 0 || px < 0 || py < 0 || px >= w || py >= ph {
+                    continue;
+                }
+                let i = ((py * w + px) * 4) as usize;
+                let a = a as u32;
+                for c in 0..3 {
+                    data[i + c] = ((data[i + c] as u32 * (255 - a) + rgb[c] as u32 * a) / 255) as u8;
+                }
+            }
+        }
+        pen += raster.width() as f64;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [`encode_png_rows`] of opaque RGBA8 pixels.
+    fn encode_rgb_png(rgba: &[u8], width: u32, height: u32) -> Option<Vec<u8>> {
+        let stride = width as usize * 4;
+        if rgba.len() != stride * height as usize {
+            return None;
+        }
+        encode_png_rows(width, height, |y, rgb| rgba_row_to_rgb(&rgba[y * stride..(y + 1) * stride], rgb))
+    }
 
     /// The bytes of the `png` crate's own encoder for the same pixels and settings.
     fn crate_png(rgba: &[u8], w: u32, h: u32) -> Vec<u8> {
@@ -177,53 +302,28 @@ mod tests {
     }
 
     #[test]
-    fn a_reused_canvas_draws_the_same_picture() {
-        let (spec, _) = crate::load_spec_str(include_str!("../../../../templates/tee_basic.json")).unwrap();
-        let big = Drawing::new(&spec, 3.0, true);
-        let small = Drawing::new(&spec, 1.0, false);
-        let fresh = |d: &Drawing| {
-            let pm = d.rasterise().unwrap();
-            encode_rgb_png(pm.data(), pm.width(), pm.height()).unwrap()
-        };
-        let (a, b) = (fresh(&small), fresh(&big));
-        // Big then small then big on one thread's canvas: what the last drawing left there must not show.
-        assert_eq!(big.to_png().unwrap(), b);
-        assert_eq!(small.to_png().unwrap(), a);
-        assert_eq!(big.to_png().unwrap(), b);
-        assert_eq!(
-            crate_png(small.rasterise().unwrap().data(), small.width.ceil() as u32, small.height.ceil() as u32),
-            a
-        );
-    }
-}
-
-/// Alpha-blend a label with its baseline at y (font sizes 24 and 20 stand in for SVG's 25 and 20). Public for
-/// the other pictures with text (the dataset contact sheets), so there is one bundled font and one text routine.
-pub fn draw_text(pm: &mut Pixmap, text: &str, x: f64, y: f64, rgb: [u8; 3], size_px: u32) {
-    let size = if size_px >= 24 { RasterHeight::Size24 } else { RasterHeight::Size20 };
-    let h = size.val() as f64;
-    let (w, ph) = (pm.width() as i64, pm.height() as i64);
-    let data = pm.data_mut();
-    let mut pen = x;
-    for ch in text.chars() {
-        let raster = get_raster(ch, FontWeight::Regular, size).or_else(|| get_raster('?', FontWeight::Regular, size));
-        let Some(raster) = raster else { continue };
-        // The raster box spans the full line height; its baseline sits about 0.8 of the way down.
-        let top = (y - 0.8 * h).round() as i64;
-        let left = pen.round() as i64;
-        for (ry, row) in raster.raster().iter().enumerate() {
-            for (rx, &a) in row.iter().enumerate() {
-                let (px, py) = (left + rx as i64, top + ry as i64);
-                if a == 0 || px < 0 || py < 0 || px >= w || py >= ph {
-                    continue;
-                }
-                let i = ((py * w + px) * 4) as usize;
-                let a = a as u32;
-                for c in 0..3 {
-                    data[i + c] = ((data[i + c] as u32 * (255 - a) + rgb[c] as u32 * a) / 255) as u8;
-                }
+    fn only_the_ink_boxes_matter_on_a_reused_canvas() {
+        let texts = [
+            include_str!("../../../../templates/tee_basic.json"),
+            include_str!("../../../../templates/dress_shift.json"),
+            include_str!("../../../../templates/jumpsuit_straps.json"),
+            include_str!("../../../../templates/pants_wide.json"),
+            include_str!("../../../../templates/skirt_flared.json"),
+            include_str!("../../../../templates/skirt_pencil_4.json"),
+        ];
+        for text in texts {
+            let (spec, _) = crate::load_spec_str(text).unwrap();
+            for (scale, ids) in [(3.0, false), (3.0, true), (1.0, false)] {
+                let d = Drawing::new(&spec, scale, ids);
+                let full = d.rasterise().unwrap();
+                let want = crate_png(full.data(), full.width(), full.height());
+                // Whatever the last drawing left on the thread's canvas (here: dark grey everywhere), the
+                // pixels outside the ink boxes are never read and the ones inside are made white first.
+                CANVAS.with(|c| *c.borrow_mut() = vec![40u8; full.data().len() + 4096]);
+                assert_eq!(d.to_png().unwrap(), want, "scale {scale}, ids {ids}");
+                assert_eq!(d.to_png().unwrap(), want, "again on its own canvas");
+                assert_eq!(encode_rgb_png(full.data(), full.width(), full.height()).unwrap(), want);
             }
         }
-        pen += raster.width() as f64;
     }
 }
