@@ -394,6 +394,9 @@ pub struct BenchSampleArgs {
     /// Only the whole-process figure.
     #[arg(long)]
     pub process_only: bool,
+    /// Measure this garmentfarm binary in the whole-process figure instead of this one (to compare builds).
+    #[arg(long)]
+    pub process_binary: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

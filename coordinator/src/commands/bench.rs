@@ -106,8 +106,12 @@ fn children_cpu_seconds() -> Option<f64> {
 /// The whole-process figure: this binary run `repeat` times as `--threads 1 sample TEMPLATE --count N -o
 /// DIR` (start-up, template loading, the scratch folder, SVG and PNG encoding, the durable properties file
 /// and the rename included), timed from spawn to exit. Returns (wall, CPU) designs per minute per run.
-fn whole_process(template: &std::path::Path, count: u64, repeat: usize) -> Result<Vec<(f64, f64)>, CommandError> {
-    let exe = std::env::current_exe().map_err(|e| CommandError::Other(anyhow::anyhow!("this binary: {e}")))?;
+fn whole_process(
+    exe: &std::path::Path,
+    template: &std::path::Path,
+    count: u64,
+    repeat: usize,
+) -> Result<Vec<(f64, f64)>, CommandError> {
     let scratch = std::env::temp_dir().join(format!("gf-bench-process-{}", std::process::id()));
     let mut out = Vec::with_capacity(repeat);
     for k in 0..repeat {
@@ -115,7 +119,7 @@ fn whole_process(template: &std::path::Path, count: u64, repeat: usize) -> Resul
         let _ = std::fs::remove_dir_all(&dir);
         let cpu0 = children_cpu_seconds();
         let start = Instant::now();
-        let status = std::process::Command::new(&exe)
+        let status = std::process::Command::new(exe)
             .args(["--threads", "1", "sample"])
             .arg(template)
             .args(["--count", &count.to_string(), "--seed", "7", "-o"])
@@ -154,15 +158,20 @@ fn print_whole_process(args: &BenchSampleArgs) -> Result<(), CommandError> {
             }
         }
     };
-    let runs = whole_process(&template, args.process_count, args.process_repeat.max(1))?;
+    let exe = match &args.process_binary {
+        Some(b) => b.clone(),
+        None => std::env::current_exe().map_err(|e| CommandError::Other(anyhow::anyhow!("this binary: {e}")))?,
+    };
+    let runs = whole_process(&exe, &template, args.process_count, args.process_repeat.max(1))?;
     let wall: Vec<f64> = runs.iter().map(|r| r.0).collect();
     let cpu: Vec<f64> = runs.iter().map(|r| r.1).collect();
     let best = wall.iter().copied().fold(f64::NAN, f64::max);
     let best_cpu = cpu.iter().copied().fold(f64::NAN, f64::max);
     let (mw, mc) = (median(wall.clone()), median(cpu.clone()));
     println!(
-        "whole process, `--threads 1 sample {} --count {}` with files, {} runs: best {best:.0}, median {mw:.0} \
+        "whole process, `{} --threads 1 sample {} --count {}` with files, {} runs: best {best:.0}, median {mw:.0} \
          designs/min (wall); per CPU second (user + sys): best {best_cpu:.0}, median {mc:.0} designs/min",
+        exe.display(),
         template.display(),
         args.process_count,
         runs.len(),

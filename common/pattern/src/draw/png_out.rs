@@ -129,11 +129,21 @@ impl Drawing {
             }
         }
         self.draw(&mut pm);
+        // The RGB row is white outside the boxes: only what the last row wrote is made white again.
+        let mut written: Vec<(usize, usize)> = Vec::new();
+        let mut first = true;
         let out = encode_png_rows(w, h, |y, rgb| {
-            rgb.fill(255);
+            if std::mem::take(&mut first) || y == 0 {
+                rgb.fill(255);
+                written.clear();
+            }
+            for (a, b) in written.drain(..) {
+                rgb[a * 3..b * 3].fill(255);
+            }
             let row = &pm.data()[y * stride..(y + 1) * stride];
             for b in boxes.iter().filter(|b| (b[1]..b[3]).contains(&y)) {
                 rgba_row_to_rgb(&row[b[0] * 4..b[2] * 4], &mut rgb[b[0] * 3..b[2] * 3]);
+                written.push((b[0], b[2]));
             }
         });
         CANVAS.with(|c| *c.borrow_mut() = pm.take());
