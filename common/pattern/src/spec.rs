@@ -948,8 +948,7 @@ mod write {
             let raw_params = raw.get("parameters").and_then(Value::as_object);
             let mut params = Map::new();
             for p in &s.parameters {
-                let old =
-                    raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object).cloned().unwrap_or_default();
+                let old = raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object);
                 params.insert(p.name.clone(), parameter(p, old, &s.panels));
             }
             set(&mut root, "parameters", Value::Object(params));
@@ -960,9 +959,10 @@ mod write {
             let raw_c = raw.get("constraints").and_then(Value::as_object);
             let mut cs = Map::new();
             for c in &s.constraints {
-                let mut m = raw_c.and_then(|m| m.get(&c.name)).and_then(Value::as_object).cloned().unwrap_or_default();
-                let old_inf = m.get("influence").cloned();
-                set(&mut m, "influence", influences(&c.influence, old_inf.as_ref(), &s.panels, true));
+                let old = raw_c.and_then(|m| m.get(&c.name)).and_then(Value::as_object);
+                let mut m = old.map(|o| copy_except(o, &["influence"])).unwrap_or_default();
+                let old_inf = old.and_then(|o| o.get("influence"));
+                set(&mut m, "influence", influences(&c.influence, old_inf, &s.panels, true));
                 cs.insert(c.name.clone(), Value::Object(m));
             }
             set(&mut root, "constraints", Value::Object(cs));
@@ -1048,27 +1048,28 @@ mod write {
         Value::Object(m)
     }
 
-    fn parameter(p: &Parameter, mut m: Map<String, Value>, panels: &[Panel]) -> Value {
+    fn parameter(p: &Parameter, old: Option<&Map<String, Value>>, panels: &[Panel]) -> Value {
+        let mut m = old.map(|o| copy_except(o, &["value", "range", "influence"])).unwrap_or_default();
+        let old_key = |k: &str| old.and_then(|o| o.get(k));
         set(&mut m, "type", Value::from(p.kind.as_str()));
-        let ov = m.get("value").cloned();
+        let ov = old_key("value");
         let value = match &p.value {
-            ParamValue::Scalar(x) => num(ov.as_ref(), *x),
-            ParamValue::List(v) => num_array(ov.as_ref(), v),
+            ParamValue::Scalar(x) => num(ov, *x),
+            ParamValue::List(v) => num_array(ov, v),
         };
         set(&mut m, "value", value);
-        let or = m.get("range").cloned();
+        let or = old_key("range");
         let range = match &p.value {
-            ParamValue::Scalar(_) => num_array(or.as_ref(), &p.range[0]),
+            ParamValue::Scalar(_) => num_array(or, &p.range[0]),
             ParamValue::List(_) => {
-                let olds = or.as_ref().and_then(Value::as_array);
+                let olds = or.and_then(Value::as_array);
                 Value::Array(
                     p.range.iter().enumerate().map(|(i, r)| num_array(olds.and_then(|a| a.get(i)), r)).collect(),
                 )
             }
         };
         set(&mut m, "range", range);
-        let oi = m.get("influence").cloned();
-        set(&mut m, "influence", influences(&p.influence, oi.as_ref(), panels, false));
+        set(&mut m, "influence", influences(&p.influence, old_key("influence"), panels, false));
         Value::Object(m)
     }
 
@@ -1078,9 +1079,10 @@ mod write {
             infs.iter()
                 .enumerate()
                 .map(|(i, inf)| {
-                    let mut m = olds.and_then(|a| a.get(i)).and_then(Value::as_object).cloned().unwrap_or_default();
+                    let old = olds.and_then(|a| a.get(i)).and_then(Value::as_object);
+                    let mut m = old.map(|o| copy_except(o, &["edge_list"])).unwrap_or_default();
                     set(&mut m, "panel", Value::from(panels[inf.panel.0].name.clone()));
-                    let old_list = m.get("edge_list").and_then(Value::as_array).cloned();
+                    let old_list = old.and_then(|o| o.get("edge_list")).and_then(Value::as_array);
                     let list = match &inf.edges {
                         InfluenceEdges::Curve(ids) => ids.iter().map(|&id| Value::from(id)).collect(),
                         InfluenceEdges::Length(items) => items
@@ -1088,7 +1090,6 @@ mod write {
                             .enumerate()
                             .map(|(k, it)| {
                                 let mut im = old_list
-                                    .as_ref()
                                     .and_then(|a| a.get(k))
                                     .and_then(Value::as_object)
                                     .cloned()
