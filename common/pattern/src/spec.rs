@@ -989,13 +989,12 @@ mod write {
             .edges
             .iter()
             .map(|e| {
-                let mut em =
-                    old_edges.and_then(|a| a.get(e.raw_index)).and_then(Value::as_object).cloned().unwrap_or_default();
+                let old = old_edges.and_then(|a| a.get(e.raw_index)).and_then(Value::as_object);
+                let mut em = old.map(|o| copy_except(o, &["endpoints", "curvature"])).unwrap_or_default();
                 set(&mut em, "endpoints", Value::Array(vec![Value::from(e.start), Value::from(e.end)]));
                 match &e.curvature {
                     Some(c) => {
-                        let o = em.get("curvature").cloned();
-                        set(&mut em, "curvature", curvature(c, o.as_ref()));
+                        set(&mut em, "curvature", curvature(c, old.and_then(|o| o.get("curvature"))));
                     }
                     None => {
                         em.remove("curvature");
