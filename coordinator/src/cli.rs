@@ -49,7 +49,7 @@ pub enum Command {
     Worker(crate::cli_farm::WorkerArgs),
     /// Progress of a farm run: per stage done / leased / failed / dead, throughput, ETA.
     Status(crate::cli_farm::StatusArgs),
-    /// Tools for a finished dataset: validate, stats, split, merge, sheet.
+    /// Tools for a finished dataset: validate, stats, split, merge, sheet, requeue.
     #[command(subcommand)]
     Dataset(DatasetCommand),
     /// A local web app: design templates with live patterns, drape them, browse datasets.
@@ -87,6 +87,9 @@ pub enum DatasetCommand {
     /// A report (Markdown and HTML, PNG plots) of what the dataset holds: templates, failures, times,
     /// vertex counts, parameter values, fabrics and bodies.
     Stats(StatsArgs),
+    /// Put failed (by flag) or dead tasks of a stage back in the queue, optionally with new stage settings,
+    /// and run them again with the later stages of their garments (a finished run is reopened).
+    Requeue(crate::cli_farm::RequeueArgs),
 }
 
 #[derive(Debug, Args)]
@@ -411,6 +414,22 @@ pub struct BenchSampleArgs {
     /// Designs per measurement when files are written.
     #[arg(long, default_value_t = 500)]
     pub file_count: u64,
+    /// Designs of the whole-process figure: this binary run as `--threads 1 sample TEMPLATE --count N`.
+    #[arg(long, default_value_t = 2000)]
+    pub process_count: u64,
+    /// Runs of the whole-process figure (best and median are reported).
+    #[arg(long, default_value_t = 5)]
+    pub process_repeat: usize,
+    /// Template of the whole-process figure (default: the reference `tee.json` when present, else the
+    /// built-in `tee_basic`).
+    #[arg(long)]
+    pub process_template: Option<PathBuf>,
+    /// Only the whole-process figure.
+    #[arg(long)]
+    pub process_only: bool,
+    /// Measure this garmentfarm binary in the whole-process figure instead of this one (to compare builds).
+    #[arg(long)]
+    pub process_binary: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -882,9 +882,24 @@ mod write {
         v.as_object_mut().expect("just made an object")
     }
 
+    /// A copy of `m` whose values under `rebuilt` are `null` placeholders (keeping their position): the
+    /// writer replaces those, and copying them first (the panels, the parameters) was a third of its time.
+    fn copy_except(m: &Map<String, Value>, rebuilt: &[&str]) -> Map<String, Value> {
+        m.iter()
+            .map(|(k, v)| (k.clone(), if rebuilt.contains(&k.as_str()) { Value::Null } else { v.clone() }))
+            .collect()
+    }
+
     pub(super) fn spec(s: &Spec) -> Value {
         let raw = &*s.raw;
-        let mut root = raw.clone();
+        // `parameters` and `constraints` are rebuilt below whenever the document has them.
+        let mut root = copy_except(raw, &["pattern", "parameters", "constraints"]);
+        if let Some(slot) = root.get_mut("pattern") {
+            *slot = match &raw["pattern"] {
+                Value::Object(m) => Value::Object(copy_except(m, &["panels", "stitches"])),
+                other => other.clone(),
+            };
+        }
         let pattern = obj_mut(root.entry("pattern").or_insert(Value::Null));
         let raw_panels = raw["pattern"]["panels"].as_object();
         let mut panels = Map::new();
@@ -933,8 +948,7 @@ mod write {
             let raw_params = raw.get("parameters").and_then(Value::as_object);
             let mut params = Map::new();
             for p in &s.parameters {
-                let old =
-                    raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object).cloned().unwrap_or_default();
+                let old = raw_params.and_then(|m| m.get(&p.name)).and_then(Value::as_object);
                 params.insert(p.name.clone(), parameter(p, old, &s.panels));
             }
             set(&mut root, "parameters", Value::Object(params));
@@ -945,9 +959,10 @@ mod write {
             let raw_c = raw.get("constraints").and_then(Value::as_object);
             let mut cs = Map::new();
             for c in &s.constraints {
-                let mut m = raw_c.and_then(|m| m.get(&c.name)).and_then(Value::as_object).cloned().unwrap_or_default();
-                let old_inf = m.get("influence").cloned();
-                set(&mut m, "influence", influences(&c.influence, old_inf.as_ref(), &s.panels, true));
+                let old = raw_c.and_then(|m| m.get(&c.name)).and_then(Value::as_object);
+                let mut m = old.map(|o| copy_except(o, &["influence"])).unwrap_or_default();
+                let old_inf = old.and_then(|o| o.get("influence"));
+                set(&mut m, "influence", influences(&c.influence, old_inf, &s.panels, true));
                 cs.insert(c.name.clone(), Value::Object(m));
             }
             set(&mut root, "constraints", Value::Object(cs));
@@ -960,30 +975,26 @@ mod write {
     }
 
     fn panel(p: &Panel, old: Option<&Value>) -> Value {
-        let mut m = old.and_then(Value::as_object).cloned().unwrap_or_default();
-        let old_verts = m.get("vertices").and_then(Value::as_array).cloned();
+        let old = old.and_then(Value::as_object);
+        let mut m = old.map(|o| copy_except(o, &["vertices", "edges"])).unwrap_or_default();
+        let old_verts = old.and_then(|o| o.get("vertices")).and_then(Value::as_array);
         let verts = p
             .vertices
             .iter()
             .enumerate()
-            .map(|(i, v)| num_array(old_verts.as_ref().and_then(|a| a.get(i)), &[v.x, v.y]))
+            .map(|(i, v)| num_array(old_verts.and_then(|a| a.get(i)), &[v.x, v.y]))
             .collect();
-        let old_edges = m.get("edges").and_then(Value::as_array).cloned();
+        let old_edges = old.and_then(|o| o.get("edges")).and_then(Value::as_array);
         let edges = p
             .edges
             .iter()
             .map(|e| {
-                let mut em = old_edges
-                    .as_ref()
-                    .and_then(|a| a.get(e.raw_index))
-                    .and_then(Value::as_object)
-                    .cloned()
-                    .unwrap_or_default();
+                let old = old_edges.and_then(|a| a.get(e.raw_index)).and_then(Value::as_object);
+                let mut em = old.map(|o| copy_except(o, &["endpoints", "curvature"])).unwrap_or_default();
                 set(&mut em, "endpoints", Value::Array(vec![Value::from(e.start), Value::from(e.end)]));
                 match &e.curvature {
                     Some(c) => {
-                        let o = em.get("curvature").cloned();
-                        set(&mut em, "curvature", curvature(c, o.as_ref()));
+                        set(&mut em, "curvature", curvature(c, old.and_then(|o| o.get("curvature"))));
                     }
                     None => {
                         em.remove("curvature");
@@ -1036,27 +1047,28 @@ mod write {
         Value::Object(m)
     }
 
-    fn parameter(p: &Parameter, mut m: Map<String, Value>, panels: &[Panel]) -> Value {
+    fn parameter(p: &Parameter, old: Option<&Map<String, Value>>, panels: &[Panel]) -> Value {
+        let mut m = old.map(|o| copy_except(o, &["value", "range", "influence"])).unwrap_or_default();
+        let old_key = |k: &str| old.and_then(|o| o.get(k));
         set(&mut m, "type", Value::from(p.kind.as_str()));
-        let ov = m.get("value").cloned();
+        let ov = old_key("value");
         let value = match &p.value {
-            ParamValue::Scalar(x) => num(ov.as_ref(), *x),
-            ParamValue::List(v) => num_array(ov.as_ref(), v),
+            ParamValue::Scalar(x) => num(ov, *x),
+            ParamValue::List(v) => num_array(ov, v),
         };
         set(&mut m, "value", value);
-        let or = m.get("range").cloned();
+        let or = old_key("range");
         let range = match &p.value {
-            ParamValue::Scalar(_) => num_array(or.as_ref(), &p.range[0]),
+            ParamValue::Scalar(_) => num_array(or, &p.range[0]),
             ParamValue::List(_) => {
-                let olds = or.as_ref().and_then(Value::as_array);
+                let olds = or.and_then(Value::as_array);
                 Value::Array(
                     p.range.iter().enumerate().map(|(i, r)| num_array(olds.and_then(|a| a.get(i)), r)).collect(),
                 )
             }
         };
         set(&mut m, "range", range);
-        let oi = m.get("influence").cloned();
-        set(&mut m, "influence", influences(&p.influence, oi.as_ref(), panels, false));
+        set(&mut m, "influence", influences(&p.influence, old_key("influence"), panels, false));
         Value::Object(m)
     }
 
@@ -1066,9 +1078,10 @@ mod write {
             infs.iter()
                 .enumerate()
                 .map(|(i, inf)| {
-                    let mut m = olds.and_then(|a| a.get(i)).and_then(Value::as_object).cloned().unwrap_or_default();
+                    let old = olds.and_then(|a| a.get(i)).and_then(Value::as_object);
+                    let mut m = old.map(|o| copy_except(o, &["edge_list"])).unwrap_or_default();
                     set(&mut m, "panel", Value::from(panels[inf.panel.0].name.clone()));
-                    let old_list = m.get("edge_list").and_then(Value::as_array).cloned();
+                    let old_list = old.and_then(|o| o.get("edge_list")).and_then(Value::as_array);
                     let list = match &inf.edges {
                         InfluenceEdges::Curve(ids) => ids.iter().map(|&id| Value::from(id)).collect(),
                         InfluenceEdges::Length(items) => items
@@ -1076,7 +1089,6 @@ mod write {
                             .enumerate()
                             .map(|(k, it)| {
                                 let mut im = old_list
-                                    .as_ref()
                                     .and_then(|a| a.get(k))
                                     .and_then(Value::as_object)
                                     .cloned()
