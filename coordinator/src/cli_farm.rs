@@ -23,6 +23,9 @@ pub struct RunArgs {
     /// Do not show a progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Serve Prometheus metrics of the embedded coordinator at http://ADDR/metrics (off by default).
+    #[arg(long, value_name = "ADDR")]
+    pub metrics_listen: Option<SocketAddr>,
 }
 
 #[derive(Debug, Args)]
@@ -59,6 +62,9 @@ pub struct CoordinatorArgs {
     /// Sampling threads (default: the number of cores).
     #[arg(long, default_value_t = 0)]
     pub sample_threads: usize,
+    /// Serve Prometheus metrics at http://ADDR/metrics (off by default; port 0 = any free port, logged).
+    #[arg(long, env = "GARMENTFARM_METRICS_LISTEN", value_name = "ADDR")]
+    pub metrics_listen: Option<SocketAddr>,
     /// Exit (code 0) once the run is complete, after giving workers a few seconds to see it.
     #[arg(long, env = "GARMENTFARM_EXIT_WHEN_DONE")]
     pub exit_when_done: bool,

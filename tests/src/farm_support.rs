@@ -224,3 +224,43 @@ pub fn read_addr(addr_file: &Path, coord: &mut Proc) -> String {
         std::fs::read_to_string(addr_file).ok().map(|s| s.trim().to_owned()).filter(|s| !s.is_empty())
     })
 }
+
+/// `GET path` over HTTP/1.1 from `addr` (a loopback metrics endpoint); returns (status line, body).
+pub fn http_get(addr: &str, path: &str) -> (String, String) {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap_or_else(|e| panic!("connect {addr}: {e}"));
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut text = String::new();
+    s.read_to_string(&mut text).unwrap_or_else(|e| panic!("read from {addr}: {e}"));
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or_else(|| panic!("no HTTP header end in {text:?}"));
+    let status = head.lines().next().unwrap_or_default().to_owned();
+    assert!(!head.to_ascii_lowercase().contains("transfer-encoding: chunked"), "a chunked answer: {head}");
+    (status, body.to_owned())
+}
+
+/// The samples of a Prometheus text exposition: `name{labels}` (as written) -> value.
+pub fn parse_metrics(text: &str) -> std::collections::BTreeMap<String, f64> {
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let (k, v) = l.rsplit_once(' ').unwrap_or_else(|| panic!("metric line without a value: {l:?}"));
+            let v: f64 = match v {
+                "+Inf" => f64::INFINITY,
+                v => v.parse().unwrap_or_else(|e| panic!("{l:?}: {e}")),
+            };
+            (k.to_owned(), v)
+        })
+        .collect()
+}
+
+/// Sum of the samples of `name` (any labels) whose labels contain every `filter` (`stage="drape"`).
+pub fn metric_sum(m: &std::collections::BTreeMap<String, f64>, name: &str, filter: &[&str]) -> f64 {
+    m.iter()
+        .filter(|(k, _)| {
+            let (n, labels) = k.split_once('{').unwrap_or((k.as_str(), ""));
+            n == name && filter.iter().all(|f| labels.contains(f))
+        })
+        .map(|(_, v)| v)
+        .sum()
+}

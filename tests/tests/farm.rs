@@ -1,13 +1,16 @@
 //! The farm end to end, in processes on loopback: a coordinator and pull workers (`garmentfarm-testbin`, the
 //! real main with deterministic test executors) make a small dataset; a worker killed mid-task has its task
 //! re-leased and completed once; a worker stopped past its lease is rejected when it comes back; 1 and 3
-//! workers and a killed-and-resumed `run` give the same bytes as an uninterrupted `run`.
+//! workers and a killed-and-resumed `run` give the same bytes as an uninterrupted `run`; a scrape of the
+//! coordinator's Prometheus metrics agrees with what the run did.
 
 use garmentfarm::farm::core::Farm;
 use garmentfarm::farm::crash::{dataset_tree, tree_difference};
 use garmentfarm::farm::record::TaskState;
 use garmentfarm::farm::FarmPaths;
-use gf_tests::farm_support::{coordinator_args, read_addr, wait_for, worker_args, write_run_files, Proc};
+use gf_tests::farm_support::{
+    coordinator_args, http_get, metric_sum, parse_metrics, read_addr, wait_for, worker_args, write_run_files, Proc,
+};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -284,4 +287,129 @@ fn a_terminated_worker_gives_its_lease_back_and_exits_cleanly() {
     let (state, errors) = task_record(&data, &task);
     assert!(matches!(state, TaskState::Done { attempt: a2, .. } if a2 > attempt), "{state:?}");
     assert_eq!(errors.first(), Some(&("abandoned".to_owned(), "A".to_owned())), "{errors:?}");
+}
+
+/// The address a coordinator's log says its metrics are served on.
+fn metrics_addr(p: &mut Proc) -> String {
+    wait_for("the metrics address in the log", LIMIT, || {
+        if let Ok(Some(s)) = p.child.try_wait() {
+            panic!("exited ({s}) before serving metrics:\n{}", p.log_text());
+        }
+        p.events("metrics listening").first().and_then(|v| v["fields"]["addr"].as_str().map(str::to_owned))
+    })
+}
+
+#[test]
+fn a_metrics_scrape_agrees_with_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, token) = write_run_files(d, &config());
+    let data = d.join("farm").join("ds");
+    let addr_file = d.join("addr");
+    let mut args = coordinator_args(&cfg, &data, &token, &addr_file, "127.0.0.1:0");
+    args.extend(["--metrics-listen".into(), "127.0.0.1:0".into()]);
+    let mut coord = Proc::start(&bin(), &args, &d.join("coordinator.log"), &[]);
+    let addr = read_addr(&addr_file, &mut coord);
+    let maddr = metrics_addr(&mut coord);
+    let (status, _) = http_get(&maddr, "/nothing");
+    assert!(status.contains(" 404"), "{status}");
+    // A is killed mid-task: its lease lapses once, and the task is retried by B.
+    let mut a = Proc::start(
+        &bin(),
+        &worker_args(&addr, &token, "A", &d.join("sa")),
+        &d.join("a.log"),
+        &[("GF_TEST_SLEEP_MS", "5000".into())],
+    );
+    wait_for("worker A to lease a task", LIMIT, || task_events(&a, "leased").into_iter().next());
+    a.signal("KILL");
+    a.wait(LIMIT);
+    let mut b = Proc::start(&bin(), &worker_args(&addr, &token, "B", &d.join("sb")), &d.join("b.log"), &[]);
+    assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    let m = wait_for("a scrape of the complete run", LIMIT, || {
+        let (status, body) = http_get(&maddr, "/metrics");
+        assert!(status.contains(" 200"), "{status}");
+        let m = parse_metrics(&body);
+        (m.get("garmentfarm_run_complete") == Some(&1.0)).then_some((m, body))
+    });
+    let (m, body) = m;
+    let readme = std::fs::read_to_string(gf_tests::root().join("README.md")).unwrap();
+    for name in garmentfarm::farm::metrics::METRIC_NAMES {
+        assert!(m.keys().any(|k| k.starts_with(name)), "{name} missing from the scrape:\n{body}");
+        let named = readme.contains(&format!("`{name}`")) || readme.contains(&format!("`{name}{{"));
+        assert!(named, "README names {name}");
+    }
+    let b_acks = b.events("completion acknowledged").len() as f64;
+    assert_eq!(b_acks, 18.0, "B completed every leased task");
+    for stage in ["sample", "drape", "scan", "render"] {
+        let st = format!("stage=\"{stage}\"");
+        let done = metric_sum(&m, "garmentfarm_tasks", &[&st, "state=\"done\""]);
+        assert_eq!(done, 6.0, "{stage}: every task done");
+        assert_eq!(metric_sum(&m, "garmentfarm_completions_total", &[&st]), done, "{stage}: completions = done");
+        assert_eq!(metric_sum(&m, "garmentfarm_tasks", &[&st]), 6.0, "{stage}: one task per garment");
+        assert_eq!(metric_sum(&m, "garmentfarm_tasks_retrying", &[&st]), 0.0);
+    }
+    let sum = |name: &str| metric_sum(&m, name, &[]);
+    // The one killed attempt is the only lease that did not complete, and it was retried once.
+    assert_eq!(sum("garmentfarm_leases_total"), sum("garmentfarm_completions_total") + 1.0);
+    assert_eq!(sum("garmentfarm_lease_expirations_total"), 1.0);
+    assert_eq!(sum("garmentfarm_retries_total"), 1.0);
+    assert_eq!(sum("garmentfarm_dead_letters_total"), 0.0);
+    assert_eq!(sum("garmentfarm_refused_total"), 0.0);
+    // Latencies: one observation per leased attempt handed to a worker and per accepted completion.
+    let worker_leases =
+        sum("garmentfarm_leases_total") - metric_sum(&m, "garmentfarm_leases_total", &["stage=\"sample\""]);
+    assert_eq!(m["garmentfarm_lease_duration_seconds_count"], worker_leases);
+    assert_eq!(m["garmentfarm_complete_duration_seconds_count"], 18.0);
+    assert_eq!(m["garmentfarm_complete_duration_seconds_bucket{le=\"+Inf\"}"], 18.0);
+    assert!(m["garmentfarm_complete_duration_seconds_sum"] > 0.0);
+    assert!(m["garmentfarm_lease_duration_seconds_bucket{le=\"10.0\"}"] <= worker_leases);
+    assert_eq!(m["garmentfarm_garments"], 6.0);
+    assert_eq!(m["garmentfarm_workers_connected"], 2.0, "A and B were heard from within the minute");
+    assert!(m["garmentfarm_db_size_bytes"] > 0.0);
+    coord.signal("TERM");
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
+}
+
+#[test]
+fn the_embedded_coordinator_of_run_serves_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (cfg, _) = write_run_files(d, &config());
+    let data = d.join("ds");
+    let args: Vec<String> = [
+        "--log-format",
+        "json",
+        "run",
+        "--quiet",
+        "--jobs",
+        "1",
+        "--metrics-listen",
+        "127.0.0.1:0",
+        &cfg.display().to_string(),
+        "-o",
+        &data.display().to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut p = Proc::start(&bin(), &args, &d.join("run.log"), &[("GF_TEST_SLEEP_MS", "400".into())]);
+    let maddr = metrics_addr(&mut p);
+    // Scrape while the run goes on: some tasks done, and the counters agree with the task counts.
+    let m = wait_for("a scrape with completed worker tasks", LIMIT, || {
+        let m = parse_metrics(&http_get(&maddr, "/metrics").1);
+        (metric_sum(&m, "garmentfarm_completions_total", &["stage=\"drape\""]) >= 2.0).then_some(m)
+    });
+    assert!(p.wait(LIMIT).success(), "run:\n{}", p.log_text());
+    assert_eq!(m["garmentfarm_garments"], 6.0);
+    assert_eq!(m["garmentfarm_run_complete"], 0.0, "scraped mid-run");
+    for stage in ["drape", "scan", "render"] {
+        let st = format!("stage=\"{stage}\"");
+        // Task counts and counters are read a moment apart: one worker slot has at most one completion
+        // in flight between the two.
+        let done = metric_sum(&m, "garmentfarm_tasks", &[&st, "state=\"done\""]);
+        let completions = metric_sum(&m, "garmentfarm_completions_total", &[&st]);
+        assert!((completions - done).abs() <= 1.0, "{stage}: {completions} completions, {done} done");
+        assert!(metric_sum(&m, "garmentfarm_leases_total", &[&st]) >= completions, "{stage}");
+    }
+    assert_eq!(m["garmentfarm_workers_connected"], 1.0);
 }

@@ -35,6 +35,7 @@ pub fn run(args: &CoordinatorArgs) -> Result<(), CommandError> {
     opts.max_artifact_bytes = args.max_artifact_mib.saturating_mul(1 << 20);
     opts.addr_file = args.addr_file.clone();
     opts.sample_threads = args.sample_threads;
+    opts.metrics_listen = args.metrics_listen;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -43,6 +44,9 @@ pub fn run(args: &CoordinatorArgs) -> Result<(), CommandError> {
     let r = rt.block_on(async move {
         let coord = server::start(farm.clone(), opts).await.map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
         println!("coordinator of {} listening on {}", farm.paths.dataset.display(), coord.addr);
+        if let Some(m) = coord.metrics_addr {
+            println!("metrics on http://{m}/metrics");
+        }
         let stop = gf_worker::Shutdown::default();
         on_signals(stop.clone());
         loop {

@@ -5,6 +5,7 @@
 use super::artifacts;
 use super::commit::Committer;
 use super::config::RunConfig;
+use super::metrics::FarmMetrics;
 use super::plan::Plan;
 use super::record::{RunMeta, TaskRecord, TaskState, META_KEY, TASK_PREFIX};
 use super::state::{Begin, Policy, State, COORDINATOR_WORKER};
@@ -33,6 +34,8 @@ pub struct Farm {
     pub paths: FarmPaths,
     /// The final (frozen) `dataset_properties.json` has been written.
     frozen_written: AtomicBool,
+    /// Counters and latencies for `--metrics-listen` (atomics only).
+    pub metrics: FarmMetrics,
 }
 
 fn storage(e: super::store::StoreError) -> Error {
@@ -134,6 +137,7 @@ impl Farm {
             plan,
             paths,
             frozen_written: AtomicBool::new(false),
+            metrics: FarmMetrics::default(),
         };
         Ok(Arc::new(farm))
     }
@@ -181,6 +185,7 @@ impl Farm {
 
     /// Try to lease a task now (no waiting). The lease is durable when this returns.
     pub async fn try_lease(&self, req: &LeaseRequest) -> Result<Option<LeasedTask>, Error> {
+        let started = Instant::now();
         let (task, ticket) = {
             let mut st = self.lock();
             Self::seen(&mut st, &req.worker);
@@ -190,7 +195,18 @@ impl Farm {
             (got.map(|(i, attempt)| self.leased_task(&st, i, attempt)), ticket)
         };
         self.commit.wait(ticket).await.map_err(storage)?;
+        if let Some(t) = &task {
+            self.metrics.leases.inc(t.at.task.stage);
+            self.metrics.lease_latency.observe(started.elapsed());
+        }
         Ok(task)
+    }
+
+    /// Count a call refused because its attempt does not hold the lease (stale, or another worker's).
+    fn count_refused(&self, at: &AttemptRef, e: &Error) {
+        if matches!(e, Error::StaleAttempt { .. } | Error::PermissionDenied(_)) {
+            self.metrics.refused.inc(at.task.stage);
+        }
     }
 
     fn leased_task(&self, st: &State, i: usize, attempt: u32) -> LeasedTask {
@@ -250,6 +266,9 @@ impl Farm {
             (r, self.commit.last())
         };
         self.commit.wait(ticket).await.map_err(storage)?;
+        if let Err(e) = &r {
+            self.count_refused(at, e);
+        }
         r
     }
 
@@ -278,6 +297,7 @@ impl Farm {
 
     /// Accept an attempt: land its files in the dataset folder, then make the state change durable.
     pub async fn complete(&self, c: Completion) -> Result<bool, Error> {
+        let started = Instant::now();
         let begin = {
             let mut st = self.lock();
             Self::seen(&mut st, &c.worker);
@@ -285,6 +305,7 @@ impl Farm {
         };
         match begin {
             Err(e) => {
+                self.count_refused(&c.at, &e);
                 let ticket = self.commit.last();
                 self.commit.wait(ticket).await.map_err(storage)?;
                 return Err(e);
@@ -319,6 +340,8 @@ impl Farm {
         };
         self.wakeup.notify_waiters();
         self.commit.wait(ticket).await.map_err(storage)?;
+        self.metrics.completions.inc(c.at.task.stage);
+        self.metrics.complete_latency.observe(started.elapsed());
         artifacts::clear_staging(&self.paths, &c.at.task);
         Ok(false)
     }
@@ -333,7 +356,13 @@ impl Farm {
         };
         self.wakeup.notify_waiters();
         self.commit.wait(ticket).await.map_err(storage)?;
-        let dead = dead?;
+        let dead = dead.inspect_err(|e| self.count_refused(&r.at, e))?;
+        let stage = r.at.task.stage;
+        match (dead, r.class) {
+            (true, _) => self.metrics.dead_letters.inc(stage),
+            (false, gf_task::FailureClass::Abandoned) => {}
+            (false, _) => self.metrics.retries.inc(stage),
+        }
         if dead {
             warn!(task = %r.at.task, attempt = r.at.attempt.0, error = %r.message, "task is a dead letter");
         }
@@ -348,6 +377,12 @@ impl Farm {
             let mut writes = Vec::new();
             for (id, attempt, dead) in st.reap(now, &mut writes) {
                 warn!(task = %id, attempt, dead, "lease expired; task requeued");
+                self.metrics.expired.inc(id.stage);
+                if dead {
+                    self.metrics.dead_letters.inc(id.stage);
+                } else {
+                    self.metrics.retries.inc(id.stage);
+                }
             }
             st.promote_due(now);
             self.commit.submit(writes)
@@ -366,6 +401,7 @@ impl Farm {
             r.map(|(i, attempt)| (st.tasks[i].id.clone(), st.tasks[i].garment, attempt))
         };
         let Some((id, g, attempt)) = leased else { return Ok(false) };
+        self.metrics.leases.inc(Stage::Sample);
         let at = AttemptRef { task: id, attempt: Attempt(attempt) };
         let started = Instant::now();
         let result = self.plan.sample(g, &self.paths);
@@ -376,6 +412,7 @@ impl Farm {
                 Ok((artifacts, mut stats)) => {
                     stats.timings.insert(Stage::Sample.time_key().into(), started.elapsed().as_secs_f64());
                     st.finish_complete(&at, artifacts, stats, Instant::now(), &mut writes)?;
+                    self.metrics.completions.inc(Stage::Sample);
                 }
                 Err(msg) => {
                     warn!(task = %at.task, error = %msg, "sampling failed");
@@ -386,6 +423,7 @@ impl Farm {
                         message: msg,
                     };
                     st.fail(&r, Instant::now(), &mut writes)?;
+                    self.metrics.dead_letters.inc(Stage::Sample);
                 }
             }
             self.commit.submit(writes)

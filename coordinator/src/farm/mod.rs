@@ -5,7 +5,7 @@
 //! `Store` (`store`, with engines `store_sled` and `store_mem`) through group commit (`commit`). The gRPC
 //! `service` validates calls with `gf-proto` and drives `Farm`; `server` runs it with the reaper, the sampler
 //! and the writers of `dataset_properties.json` (`dataset_props`) and of the status file (`status`).
-//! `artifacts` stages uploads and lands them in the 2021 layout. `run` is the one-machine pipeline (an
+//! `metrics` counts dispatches in atomics and serves them to Prometheus. `artifacts` stages uploads and lands them in the 2021 layout. `run` is the one-machine pipeline (an
 //! embedded coordinator and local workers); `bench` measures dispatch and runs the crash stress.
 //!
 //! Architecture Invariant: the dataset folder holds only datapoint folders and files; the database, the
@@ -19,6 +19,7 @@ pub mod config;
 pub mod core;
 pub mod crash;
 pub mod dataset_props;
+pub mod metrics;
 pub mod plan;
 pub mod record;
 pub mod run;

@@ -76,6 +76,8 @@ pub struct RunOptions {
     pub jobs: usize,
     pub db: Option<std::path::PathBuf>,
     pub progress: bool,
+    /// Serve the embedded coordinator's Prometheus metrics here.
+    pub metrics_listen: Option<std::net::SocketAddr>,
 }
 
 #[derive(Debug, Clone)]
@@ -167,7 +169,7 @@ pub fn run_local(
         if opts.jobs == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.jobs };
     // `--threads` (the rayon pool this command runs on) holds for the executors too.
     let threads = rayon::current_num_threads();
-    let r = rt.block_on(drive(farm.clone(), jobs, threads, opts.progress, registry));
+    let r = rt.block_on(drive(farm.clone(), jobs, threads, opts, registry));
     rt.shutdown_timeout(Duration::from_secs(5));
     r?;
     let s = snapshot(&farm, TaskList::None);
@@ -201,15 +203,15 @@ async fn drive(
     farm: Arc<Farm>,
     jobs: usize,
     threads: usize,
-    progress: bool,
+    opts: &RunOptions,
     registry: Registry,
 ) -> Result<(), CommandError> {
     let token = random_token();
     let tokens = TokenSet::new(Some(token.clone())).map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
     let listen = "127.0.0.1:0".parse().expect("loopback address");
-    let coord = server::start(farm.clone(), ServeOptions::new(listen, tokens))
-        .await
-        .map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
+    let mut serve = ServeOptions::new(listen, tokens);
+    serve.metrics_listen = opts.metrics_listen;
+    let coord = server::start(farm.clone(), serve).await.map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
     let leased: Vec<Stage> = farm.config().stages.iter().copied().filter(|s| s.is_leased()).collect();
     let shutdown = Shutdown::default();
     let worker = if leased.is_empty() {
@@ -230,7 +232,7 @@ async fn drive(
         w.scratch = db_scratch;
         Some(tokio::spawn(gf_worker::run_worker(w, registry, shutdown.clone())))
     };
-    let bar = progress_bar(progress);
+    let bar = progress_bar(opts.progress);
     crate::terminal::show(&bar);
     let mut interrupted = false;
     let ctrl_c = tokio::signal::ctrl_c();

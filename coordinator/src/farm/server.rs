@@ -35,6 +35,8 @@ pub struct ServeOptions {
     pub sample_threads: usize,
     /// Keep `dataset_properties.json` and the status file up to date.
     pub write_files: bool,
+    /// Serve Prometheus metrics (`/metrics`) on this address (port 0 = any free port).
+    pub metrics_listen: Option<SocketAddr>,
 }
 
 impl ServeOptions {
@@ -47,6 +49,7 @@ impl ServeOptions {
             addr_file: None,
             sample_threads: 0,
             write_files: true,
+            metrics_listen: None,
         }
     }
 }
@@ -55,10 +58,13 @@ impl ServeOptions {
 #[derive(Debug)]
 pub struct Coordinator {
     pub addr: SocketAddr,
+    /// Where `/metrics` is served, if asked for.
+    pub metrics_addr: Option<SocketAddr>,
     pub farm: Arc<Farm>,
     stop: Arc<AtomicBool>,
     stop_tx: tokio::sync::watch::Sender<bool>,
     server: tokio::task::JoinHandle<Result<(), tonic::transport::Error>>,
+    metrics_server: Option<tokio::task::JoinHandle<()>>,
     threads: Vec<std::thread::JoinHandle<()>>,
 }
 
@@ -93,6 +99,13 @@ pub async fn start(farm: Arc<Farm>, opts: ServeOptions) -> Result<Coordinator, S
         .add_service(health_service)
         .add_service(InterceptedService::new(farm_server, opts.tokens.clone().interceptor()));
     let (stop_tx, mut stop_rx) = tokio::sync::watch::channel(false);
+    let (metrics_addr, metrics_server) = match opts.metrics_listen {
+        Some(listen) => {
+            let (a, h) = super::metrics::serve(farm.clone(), listen, stop_rx.clone()).await?;
+            (Some(a), Some(h))
+        }
+        None => (None, None),
+    };
     let incoming = tokio_stream::wrappers::TcpListenerStream::new(listener);
     let server = tokio::spawn(router.serve_with_incoming_shutdown(incoming, async move {
         let _ = stop_rx.wait_for(|s| *s).await;
@@ -139,7 +152,7 @@ pub async fn start(farm: Arc<Farm>, opts: ServeOptions) -> Result<Coordinator, S
         let (farm, stop) = (farm.clone(), stop.clone());
         threads.push(spawn("farm-files", move || files_loop(&farm, &stop)));
     }
-    Ok(Coordinator { addr, farm, stop, stop_tx, server, threads })
+    Ok(Coordinator { addr, metrics_addr, farm, stop, stop_tx, server, metrics_server, threads })
 }
 
 fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> std::thread::JoinHandle<()> {
@@ -190,6 +203,11 @@ impl Coordinator {
             Ok(Ok(Err(e))) => warn!(error = %e, "server ended with an error"),
             Ok(_) => {}
             Err(_) => warn!("server did not stop within 10 s"),
+        }
+        if let Some(m) = self.metrics_server {
+            if tokio::time::timeout(Duration::from_secs(5), m).await.is_err() {
+                warn!("metrics server did not stop within 5 s");
+            }
         }
         self.stop.store(true, Ordering::Relaxed);
         let threads = self.threads;
