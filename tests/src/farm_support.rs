@@ -1,6 +1,6 @@
 //! Support of the farm tests: a deterministic test executor for the leased stages (a test double: it writes
-//! files derived from its inputs and seed, and sleeps `GF_TEST_SLEEP_MS` so that kills land mid-task), and
-//! helpers to run coordinator and worker processes on loopback, bounded in time.
+//! files derived from its inputs and seed, sleeps `GF_TEST_SLEEP_MS` so that kills land mid-task, and pads its
+//! mesh to `GF_TEST_PAD_KB`), and helpers to run coordinator and worker processes on loopback, bounded in time.
 
 use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskInput};
 use serde_json::Value;
@@ -43,11 +43,17 @@ impl StageExecutor for TestStage {
                     stats.fails.push("static_equilibrium".into());
                 }
                 stats.values.insert("fin_frame".into(), (h % 500).into());
+                // `GF_TEST_PAD_KB` pads the mesh with comment lines (bytes of the same inputs, so runs still
+                // compare), for uploads of several chunks.
+                let pad_kb: usize = std::env::var("GF_TEST_PAD_KB").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+                let mut mesh = format!("# test drape of {g}\n# {h:016x}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+                let mut k = 0u64;
+                while mesh.len() < pad_kb * 1024 {
+                    mesh.push_str(&format!("# pad {k:08} {:016x}\n", fnv(h, &k.to_le_bytes())));
+                    k += 1;
+                }
                 vec![
-                    write(
-                        format!("{g}_sim.obj"),
-                        format!("# test drape of {g}\n# {h:016x}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
-                    )?,
+                    write(format!("{g}_sim.obj"), mesh)?,
                     write(format!("{g}_sim_segmentation.txt"), "front\nfront\nstitch\n".into())?,
                 ]
             }

@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests: paths to the reference data and a tolerant JSON comparison.
 
 pub mod farm_support;
+pub mod netlab;
 
 use serde_json::Value;
 use std::path::PathBuf;
