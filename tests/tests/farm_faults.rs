@@ -25,6 +25,22 @@ fn bin() -> PathBuf {
     PathBuf::from(BIN)
 }
 
+/// [`wait_for`], with the logs of `procs` in the panic message when it times out.
+fn wait_logged<T>(what: &str, procs: &[&Proc], mut f: impl FnMut() -> Option<T>) -> T {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        if start.elapsed() > LIMIT {
+            let logs: Vec<String> =
+                procs.iter().map(|p| format!("--- {}:\n{}", p.log.display(), p.log_text())).collect();
+            panic!("timed out after {LIMIT:?} waiting for {what}\n{}", logs.join("\n"));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
@@ -160,16 +176,18 @@ fn lab_coordinator(
     cfg: &Path,
     token: &Path,
     data: &Path,
-    env: &[(&str, String)],
+    exit_when_done: bool,
 ) -> (Proc, String) {
     let addr_file = d.join("addr");
     let mut args = coordinator_args(cfg, data, token, &addr_file, "0.0.0.0:0");
-    args.push("--exit-when-done".into());
+    if exit_when_done {
+        args.push("--exit-when-done".into());
+    }
     let mut coord = Proc::start(
         Path::new("ip"),
         &NetLab::exec_args(lab.coordinator_ns(), &bin(), &args),
         &d.join("coordinator.log"),
-        env,
+        &[],
     );
     let addr = read_addr(&addr_file, &mut coord);
     let port = addr.rsplit_once(':').map(|(_, p)| p.to_owned()).unwrap();
@@ -196,14 +214,16 @@ fn a_worker_cut_off_mid_lease_loses_it_and_its_late_delivery_is_refused() {
     let want = reference(&d.join("ref"), &cfg, &[]);
     let lab = NetLab::new(2);
     let data = d.join("farm").join("ds");
-    let (mut coord, port) = lab_coordinator(&lab, d, &cfg, &token, &data, &[]);
+    // The coordinator runs until stopped: it must be there when A comes back, after the run is complete.
+    let (mut coord, port) = lab_coordinator(&lab, d, &cfg, &token, &data, false);
     // A's task takes 3 s, longer than the lease: it ends while A is cut off.
     let mut a = lab_worker(&lab, 0, &port, d, &token, "A", &[("GF_TEST_SLEEP_MS", "3000".into())]);
-    let (task, attempt) = wait_for("worker A to lease a task", LIMIT, || task_events(&a, "leased").into_iter().next());
+    let (task, attempt) =
+        wait_logged("worker A to lease a task", &[&a, &coord], || task_events(&a, "leased").into_iter().next());
     lab.cut(0);
     let mut b = lab_worker(&lab, 1, &port, d, &token, "B", &[("GF_TEST_SLEEP_MS", "50".into())]);
     // A's lease lapses; B takes the task over and delivers it.
-    let accepted = wait_for("B to complete A's task", LIMIT, || {
+    let accepted = wait_logged("B to complete A's task", &[&a, &b, &coord], || {
         task_events(&b, "completion acknowledged").into_iter().find(|(t, _)| *t == task).map(|(_, at)| at)
     });
     assert!(accepted > attempt);
@@ -211,14 +231,15 @@ fn a_worker_cut_off_mid_lease_loses_it_and_its_late_delivery_is_refused() {
     std::thread::sleep(Duration::from_millis(1500));
     assert!(task_events(&a, "completion acknowledged").is_empty(), "A could not deliver while cut off");
     lab.heal(0);
-    wait_for("A's late delivery to be refused", LIMIT, || {
+    wait_logged("A's late delivery to be refused", &[&a, &b, &coord], || {
         let log = a.log_text();
         (log.contains("lease lost: attempt rejected as stale") || log.contains("heartbeat rejected: the lease is lost"))
             .then_some(())
     });
-    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
     assert!(a.wait(LIMIT).success(), "worker A:\n{}", a.log_text());
     assert!(b.wait(LIMIT).success(), "worker B:\n{}", b.log_text());
+    coord.signal("TERM");
+    assert!(coord.wait(LIMIT).success(), "coordinator:\n{}", coord.log_text());
     let records = task_records(&data);
     let (state, errors) = &records[&task];
     assert!(matches!(state, TaskState::Done { attempt, .. } if *attempt == accepted), "{state:?}");
@@ -238,7 +259,7 @@ fn a_run_completes_over_a_slow_lossy_link() {
     let want = reference(&d.join("ref"), &cfg, &pad);
     let lab = NetLab::new(2);
     let data = d.join("farm").join("ds");
-    let (mut coord, port) = lab_coordinator(&lab, d, &cfg, &token, &data, &[]);
+    let (mut coord, port) = lab_coordinator(&lab, d, &cfg, &token, &data, true);
     for i in 0..2 {
         lab.slow(i, "8mbit", 3);
     }

@@ -284,7 +284,7 @@ fn bad_input_is_refused_and_nothing_is_written() {
 fn stage_settings_come_from_json() {
     use serde_json::json;
     let s = ScanSettings::from_json(&json!({"test_rays_num": 40, "visible": 6}), Some(9)).unwrap();
-    assert_eq!(s, ScanSettings { rays: 40, visible: 6, seed: Some(9) });
+    assert_eq!(s, ScanSettings { rays: 40, visible: 6, seed: Some(9), ..ScanSettings::default() });
     assert_eq!(ScanSettings::from_json(&json!({}), None).unwrap(), ScanSettings::default());
     let e = ScanSettings::from_json(&json!({"rayz": 3}), None).unwrap_err();
     assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "scan settings: unknown key `rayz`"));
@@ -323,4 +323,75 @@ fn errors_name_the_file() {
     assert!(e.to_string().starts_with(&format!("{}: ", missing.display())), "{e}");
     assert_eq!(e.exit_code(), 2);
     assert!(!c.root.join("x").exists());
+}
+
+#[test]
+fn a_scan_or_render_past_its_wall_time_budget_writes_nothing_and_says_so() {
+    let c = Case::new();
+    let body = garmentfarm::commands::body::load(Some(&c.body)).unwrap();
+    let out = c.root.join("late");
+    let tiny = 1e-9;
+    let s =
+        scan_files(&c.mesh, &c.seg, &body, &ScanSettings { max_wall_seconds: tiny, ..ScanSettings::default() }, &out)
+            .unwrap();
+    assert!(s.timed_out && s.outputs.is_empty());
+    let r = render_files(
+        &c.mesh,
+        None,
+        &body,
+        &RenderSettings { max_wall_seconds: tiny, ..RenderSettings::default() },
+        &out,
+    )
+    .unwrap();
+    assert!(r.timed_out && r.outputs.is_empty());
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(), "nothing written");
+    // The budget comes from the stage settings; a bad one is refused by name.
+    let j = serde_json::json!({"max_wall_seconds": 2.5});
+    assert_eq!(ScanSettings::from_json(&j, None).unwrap().max_wall_seconds, 2.5);
+    assert_eq!(RenderSettings::from_json(&j).unwrap().max_wall_seconds, 2.5);
+    let e = ScanSettings::from_json(&serde_json::json!({"max_wall_seconds": 0}), None).unwrap_err();
+    assert_eq!(e.to_string(), "scan settings: `max_wall_seconds` must be a positive number, got 0");
+    let e = RenderSettings::from_json(&serde_json::json!({"max_wall_seconds": "1"})).unwrap_err();
+    assert_eq!(e.to_string(), "render settings: `max_wall_seconds` must be a positive number, got \"1\"");
+}
+
+/// The farm with the real stages: every scan and render passes its (tiny) budget; each task ends with the
+/// `timeout` flag, the worker goes on to the next, and the run completes with a valid dataset.
+#[test]
+fn scan_and_render_tasks_past_their_budget_are_flagged_timeout_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = serde_json::json!({
+        "seed": 4,
+        "templates": [{"builtin": "skirt_flared", "count": 2}],
+        "stages": ["sample", "drape", "scan", "render"],
+        "sim": {"resolution_cm": 5.0, "max_steps": 40, "max_sewing_steps": 60},
+        "scan": {"max_wall_seconds": 1e-9},
+        "render": {"size": 48, "max_wall_seconds": 1e-9},
+    });
+    let cfg_file = dir.path().join("cfg.json");
+    std::fs::write(&cfg_file, cfg.to_string()).unwrap();
+    let out = dir.path().join("ds");
+    let o = out.display().to_string();
+    assert_eq!(garmentfarm(&["run", cfg_file.to_str().unwrap(), "-o", &o, "--quiet", "--jobs", "1"]), 0);
+    let props = gf_tests::read_json(&out.join("dataset_properties.json"));
+    for section in ["scan_imitation", "render"] {
+        let stats = &props[section]["stats"];
+        assert_eq!(stats["fails"].as_array().map(Vec::len), Some(2), "{section}: {stats}");
+        assert_eq!(stats["fails_by_kind"]["timeout"], stats["fails"], "{section}: {stats}");
+    }
+    assert!(props["farm"]["dead_letters"]
+        .as_object()
+        .is_none_or(|d| d.values().all(|v| v.as_array().is_none_or(Vec::is_empty))));
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            let n = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(p.join(format!("{n}_sim.obj")).exists(), "{n}: draped");
+            assert!(
+                !p.join(format!("{n}_scan_imitation.obj")).exists()
+                    && !p.join(format!("{n}_camera_front.png")).exists()
+            );
+        }
+    }
+    assert_eq!(garmentfarm(&["dataset", "validate", &o]), 0, "the timed-out stages are listed failures");
 }

@@ -490,8 +490,15 @@ async fn heartbeat_loop(ctx: Arc<Ctx>, mut client: FarmClient, at: AttemptRef, l
             task: Some((&at).into()),
             worker_id: ctx.opts.worker_id.clone(),
         });
-        req.set_timeout(every.max(Duration::from_secs(1)));
-        match client.heartbeat(req).await {
+        let limit = every.max(Duration::from_secs(1));
+        req.set_timeout(limit);
+        // `set_timeout` only tells the server; on a link that drops every packet the call would hang until
+        // TCP gives up, and no beat would go out meanwhile. The client's own deadline keeps the beats going.
+        let r = match tokio::time::timeout(limit, client.heartbeat(req)).await {
+            Ok(r) => r,
+            Err(_) => Err(tonic::Status::deadline_exceeded("no heartbeat answer in time")),
+        };
+        match r {
             Ok(_) => {}
             Err(s) if s.code() == Code::FailedPrecondition || s.code() == Code::NotFound => {
                 warn!(error = %s.message(), "heartbeat rejected: the lease is lost");

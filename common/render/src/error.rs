@@ -11,6 +11,9 @@ pub enum RenderError {
     /// An option is out of range.
     #[error("render options: {0}")]
     Options(String),
+    /// The render passed its deadline (the caller's wall-time budget).
+    #[error("the render passed its wall-time budget")]
+    OutOfTime,
     /// The PNG encoder failed (it does not for valid images; kept so nothing panics).
     #[error("png encoding: {0}")]
     Png(String),

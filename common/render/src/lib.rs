@@ -50,7 +50,7 @@ pub use camera::{Camera, View};
 pub use colour::{linear_to_srgb8, srgb8_to_linear, Rgb, SegmentationPalette, BODY_COLOUR, GARMENT_COLOUR};
 pub use error::RenderError;
 pub use image::RgbImage;
-pub use raster::render;
+pub use raster::{render, render_until};
 pub use scene::{Paint, RenderMesh, Scene};
 
 /// Image size in pixels (square) of the renders.

@@ -11,6 +11,8 @@
 
 use gf_geom::math::Vec3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use crate::camera::Camera;
 use crate::colour::{linear_to_srgb8, Rgb};
@@ -26,19 +28,38 @@ const BAND_ROWS: u32 = 8;
 
 /// Renders `scene` through `camera` at `options.size` pixels square.
 pub fn render(scene: &Scene, camera: &Camera, options: &RenderOptions) -> Result<RgbImage, RenderError> {
+    render_until(scene, camera, options, None)
+}
+
+/// [`render`] that gives up past `deadline` ([`RenderError::OutOfTime`]): each band of rows looks at the
+/// clock before it is drawn.
+pub fn render_until(
+    scene: &Scene,
+    camera: &Camera,
+    options: &RenderOptions,
+    deadline: Option<Instant>,
+) -> Result<RgbImage, RenderError> {
     options.validate()?;
     scene.validate()?;
     let prepared = Prepared::new(scene, camera, options);
     let size = options.size;
     let bands = bin_triangles(&prepared, size.div_ceil(BAND_ROWS) as usize, (BAND_ROWS * options.supersample) as f64);
+    let late = AtomicBool::new(false);
     let rows: Vec<Vec<u8>> = bands
         .par_iter()
         .enumerate()
         .map(|(b, tris)| {
+            if late.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() > d) {
+                late.store(true, Ordering::Relaxed);
+                return Vec::new();
+            }
             let first = b as u32 * BAND_ROWS;
             render_band(&prepared, tris, first, (first + BAND_ROWS).min(size), options)
         })
         .collect();
+    if late.load(Ordering::Relaxed) {
+        return Err(RenderError::OutOfTime);
+    }
     Ok(RgbImage { width: size, height: size, pixels: rows.concat() })
 }
 

@@ -187,3 +187,14 @@ fn bad_scenes_and_options_are_named() {
     // The colour helpers agree with the palette's hex values.
     assert_eq!(Rgb::from_srgb_hex(0x0079FF).0.map(linear_to_srgb8), [0x00, 0x79, 0xFF]);
 }
+
+#[test]
+fn a_render_past_its_deadline_stops_and_one_within_it_is_the_same_picture() {
+    let (s, frame) = scene(Paint::Uniform(GARMENT_COLOUR));
+    let cam = Camera::framing(View::Front, &frame, 0.0).unwrap();
+    let o = options(64);
+    let past = std::time::Instant::now().checked_sub(std::time::Duration::from_millis(1)).unwrap();
+    assert_eq!(crate::render_until(&s, &cam, &o, Some(past)).unwrap_err(), RenderError::OutOfTime);
+    let later = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    assert_eq!(crate::render_until(&s, &cam, &o, Some(later)).unwrap(), render(&s, &cam, &o).unwrap());
+}

@@ -21,6 +21,9 @@ pub enum ScanError {
     /// Every point of garment and body is the same point, so there is no camera box to build.
     #[error("garment and body have zero extent; no camera box can surround them")]
     ZeroExtent,
+    /// The scan passed its deadline (the caller's wall-time budget) before every face was decided.
+    #[error("the scan passed its wall-time budget")]
+    OutOfTime,
     /// Per-vertex data must have one entry per vertex of the scanned mesh.
     #[error("{got} per-vertex entries (labels) for a mesh of {expected} vertices")]
     VertexDataCount { expected: usize, got: usize },

@@ -50,7 +50,7 @@ pub use camera_box::CameraBox;
 pub use error::ScanError;
 pub use ray_directions::{face_directions, DirectionStream};
 pub use remove_invisible::{remove_faces, Scan};
-pub use visibility::{visible_faces, Visibility};
+pub use visibility::{visible_faces, visible_faces_until, Visibility};
 
 use gf_geom::TriMesh;
 
@@ -89,7 +89,17 @@ impl ScanOptions {
 /// Removes the faces of `garment` an outside scanner cannot see, with `body` (if any) as the obstacle that
 /// hides cloth behind it. Both meshes are in the same frame (cm, Y up).
 pub fn scan(garment: &TriMesh, body: Option<&TriMesh>, options: &ScanOptions) -> Result<Scan, ScanError> {
-    let visibility = visible_faces(garment, body, options)?;
+    scan_until(garment, body, options, None)
+}
+
+/// [`scan`] that stops past `deadline` with [`ScanError::OutOfTime`] (a stage's wall-time budget).
+pub fn scan_until(
+    garment: &TriMesh,
+    body: Option<&TriMesh>,
+    options: &ScanOptions,
+    deadline: Option<std::time::Instant>,
+) -> Result<Scan, ScanError> {
+    let visibility = visible_faces_until(garment, body, options, deadline)?;
     let mut scan = remove_faces(garment, &visibility.visible);
     scan.rays_cast = visibility.rays_cast;
     Ok(scan)

@@ -201,3 +201,15 @@ fn bad_input_is_named() {
         "scan options: 4 visible rays out of 3 (need 1 <= visible <= rays)"
     );
 }
+
+#[test]
+fn a_scan_past_its_deadline_stops_and_one_within_it_is_the_same_scan() {
+    let inner = grid_box(Vec3::splat(-1.0), Vec3::splat(1.0), 4);
+    let outer = grid_box(Vec3::splat(-3.0), Vec3::splat(3.0), 4);
+    let garment = merged(&inner, &outer);
+    let past = std::time::Instant::now().checked_sub(std::time::Duration::from_millis(1)).unwrap();
+    assert_eq!(crate::scan_until(&garment, None, &opts(1), Some(past)).unwrap_err(), ScanError::OutOfTime);
+    let later = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    let s = crate::scan_until(&garment, None, &opts(1), Some(later)).unwrap();
+    assert_eq!(s.kept_faces, scanned(&garment, None, 1).kept_faces);
+}

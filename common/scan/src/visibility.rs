@@ -9,6 +9,8 @@
 use gf_geom::math::Vec3;
 use gf_geom::{Bvh, Ray, TriMesh};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use crate::camera_box::CameraBox;
 use crate::error::ScanError;
@@ -35,6 +37,17 @@ pub fn visible_faces(
     body: Option<&TriMesh>,
     options: &ScanOptions,
 ) -> Result<Visibility, ScanError> {
+    visible_faces_until(garment, body, options, None)
+}
+
+/// [`visible_faces`] that gives up past `deadline` ([`ScanError::OutOfTime`]): every face looks at the clock
+/// before it shoots (a clock read is tens of nanoseconds, a face tens of microseconds).
+pub fn visible_faces_until(
+    garment: &TriMesh,
+    body: Option<&TriMesh>,
+    options: &ScanOptions,
+    deadline: Option<Instant>,
+) -> Result<Visibility, ScanError> {
     options.validate()?;
     garment.validate().map_err(ScanError::Garment)?;
     if garment.triangles.is_empty() {
@@ -48,11 +61,21 @@ pub fn visible_faces(
     let camera = CameraBox::around(&scene.aabb()).ok_or(ScanError::ZeroExtent)?;
     let bvh = Bvh::build(scene).map_err(ScanError::Garment)?;
     let stream = DirectionStream::new(options.seed);
+    let late = AtomicBool::new(false);
     let verdicts: Vec<(bool, u32)> = (0..garment.triangles.len() as u32)
         .into_par_iter()
         .with_min_len(MIN_FACES_PER_TASK)
-        .map(|f| face_verdict(&bvh, &camera, &stream, f, options))
+        .map(|f| {
+            if late.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() > d) {
+                late.store(true, Ordering::Relaxed);
+                return (false, 0);
+            }
+            face_verdict(&bvh, &camera, &stream, f, options)
+        })
         .collect();
+    if late.load(Ordering::Relaxed) {
+        return Err(ScanError::OutOfTime);
+    }
     Ok(Visibility {
         visible: verdicts.iter().map(|v| v.0).collect(),
         rays_cast: verdicts.iter().map(|v| u64::from(v.1)).sum(),

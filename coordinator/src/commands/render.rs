@@ -22,11 +22,17 @@ pub struct RenderSettings {
     pub options: RenderOptions,
     /// Linear RGB in 0..=1, used when there are no labels.
     pub garment_colour: Rgb,
+    /// Wall-time budget (s, `max_wall_seconds`): past it the render stops, writes nothing and says so.
+    pub max_wall_seconds: f64,
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        Self { options: RenderOptions::default(), garment_colour: gf_render::GARMENT_COLOUR }
+        Self {
+            options: RenderOptions::default(),
+            garment_colour: gf_render::GARMENT_COLOUR,
+            max_wall_seconds: super::scan::DEFAULT_STAGE_WALL_SECONDS,
+        }
     }
 }
 
@@ -48,6 +54,7 @@ impl RenderSettings {
             match key.as_str() {
                 "size" => s.options.size = whole()?,
                 "supersample" => s.options.supersample = whole()?,
+                "max_wall_seconds" => s.max_wall_seconds = super::scan::wall_seconds("render", value)?,
                 "garment_color" | "garment_colour" => {
                     s.garment_colour = match value {
                         serde_json::Value::String(text) => parse_colour(text),
@@ -75,9 +82,11 @@ impl RenderSettings {
 pub struct RenderSummary {
     pub name: String,
     pub faces: usize,
-    /// The files written: front, then back.
+    /// The files written: front, then back (none when it ran out of time).
     pub outputs: Vec<PathBuf>,
     pub seconds: f64,
+    /// The render passed its wall-time budget: nothing was written.
+    pub timed_out: bool,
 }
 
 /// `R,G,B` (linear, 0..=1, like the 2021 `garment_color`) or `#RRGGBB` / `RRGGBB` (sRGB hex).
@@ -124,12 +133,22 @@ pub fn render_views(
     frame: &gf_geom::Aabb,
     options: &RenderOptions,
 ) -> Result<Vec<(View, Vec<u8>)>, gf_render::RenderError> {
+    render_views_until(scene, frame, options, None)
+}
+
+/// [`render_views`] that stops past `deadline` ([`gf_render::RenderError::OutOfTime`]).
+pub fn render_views_until(
+    scene: &Scene,
+    frame: &gf_geom::Aabb,
+    options: &RenderOptions,
+    deadline: Option<Instant>,
+) -> Result<Vec<(View, Vec<u8>)>, gf_render::RenderError> {
     View::ALL
         .into_iter()
         .map(|view| {
             let camera = Camera::framing(view, frame, Camera::DEFAULT_MARGIN)
                 .ok_or_else(|| gf_render::RenderError::Options("nothing to frame: the scene is empty".into()))?;
-            Ok((view, gf_render::render(scene, &camera, options)?.to_png()?))
+            Ok((view, gf_render::render_until(scene, &camera, options, deadline)?.to_png()?))
         })
         .collect()
 }
@@ -157,13 +176,19 @@ pub fn render_files(
     };
     let faces = obj.triangles.len();
     let scene = scene(obj.tri_mesh(), paint, body);
-    let pictures = render_views(&scene, &frame(&scene), &settings.options).map_err(|e| match e {
-        gf_render::RenderError::Mesh { mesh: m, message } if m == "body" => {
-            CommandError::input(format!("{}: {message}", body.name))
+    let deadline = start + std::time::Duration::from_secs_f64(settings.max_wall_seconds);
+    let pictures = match render_views_until(&scene, &frame(&scene), &settings.options, Some(deadline)) {
+        Ok(p) => p,
+        Err(gf_render::RenderError::OutOfTime) => {
+            let seconds = start.elapsed().as_secs_f64();
+            return Ok(RenderSummary { name, faces, outputs: Vec::new(), seconds, timed_out: true });
         }
-        gf_render::RenderError::Png(e) => CommandError::Other(anyhow::anyhow!("png encoding: {e}")),
-        e => CommandError::input(format!("{}: {e}", mesh.display())),
-    })?;
+        Err(gf_render::RenderError::Mesh { mesh: m, message }) if m == "body" => {
+            return Err(CommandError::input(format!("{}: {message}", body.name)))
+        }
+        Err(gf_render::RenderError::Png(e)) => return Err(CommandError::Other(anyhow::anyhow!("png encoding: {e}"))),
+        Err(e) => return Err(CommandError::input(format!("{}: {e}", mesh.display()))),
+    };
     output_dir(out_dir)?;
     let mut outputs = Vec::new();
     for (view, bytes) in pictures {
@@ -171,7 +196,7 @@ pub fn render_files(
         write_atomic(&path, &bytes, false)?;
         outputs.push(path);
     }
-    Ok(RenderSummary { name, faces, outputs, seconds: start.elapsed().as_secs_f64() })
+    Ok(RenderSummary { name, faces, outputs, seconds: start.elapsed().as_secs_f64(), timed_out: false })
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), CommandError> {
@@ -179,8 +204,17 @@ pub fn run(args: &RenderArgs) -> Result<(), CommandError> {
     let settings = RenderSettings {
         options: RenderOptions { size: args.size, supersample: args.supersample, ..RenderOptions::default() },
         garment_colour: args.garment_color.unwrap_or(gf_render::GARMENT_COLOUR),
+        ..RenderSettings::default()
     };
     let s = render_files(&args.mesh, args.segmentation.as_deref(), &body, &settings, &args.output)?;
+    if s.timed_out {
+        return Err(CommandError::input(format!(
+            "{}: the render passed its wall-time budget of {} s after {:.1} s; nothing written",
+            args.mesh.display(),
+            settings.max_wall_seconds,
+            s.seconds
+        )));
+    }
     let files: Vec<String> = s.outputs.iter().map(|p| p.display().to_string()).collect();
     println!("{}: {} faces, {:.2} s; wrote {}", s.name, s.faces, s.seconds, files.join(", "));
     Ok(())

@@ -12,29 +12,52 @@ use gf_scan::ScanOptions;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The knobs of the scan stage (SPEC B.10 `test_rays_num`, `visible_rays_num`, and the seed).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Wall-time budget of a scan or a render by default (s): a dense garment scans or renders in seconds, so
+/// minutes mean a mesh far outside what the stage is meant for.
+pub const DEFAULT_STAGE_WALL_SECONDS: f64 = 300.0;
+
+/// The knobs of the scan stage (SPEC B.10 `test_rays_num`, `visible_rays_num`, the seed, the budget).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScanSettings {
     pub rays: u32,
     pub visible: u32,
     /// The sample seed; `None` derives one from the garment name ([`seed_from_name`]).
     pub seed: Option<u64>,
+    /// Wall-time budget (s, `max_wall_seconds`): past it the scan stops, writes nothing and says so.
+    pub max_wall_seconds: f64,
 }
 
 impl Default for ScanSettings {
     fn default() -> Self {
-        Self { rays: gf_scan::DEFAULT_RAYS, visible: gf_scan::DEFAULT_VISIBLE, seed: None }
+        Self {
+            rays: gf_scan::DEFAULT_RAYS,
+            visible: gf_scan::DEFAULT_VISIBLE,
+            seed: None,
+            max_wall_seconds: DEFAULT_STAGE_WALL_SECONDS,
+        }
     }
+}
+
+/// A stage's `max_wall_seconds`: a positive number of seconds.
+pub fn wall_seconds(section: &str, value: &serde_json::Value) -> Result<f64, CommandError> {
+    value.as_f64().filter(|s| s.is_finite() && *s > 0.0).ok_or_else(|| {
+        CommandError::input(format!("{section} settings: `max_wall_seconds` must be a positive number, got {value}"))
+    })
 }
 
 impl ScanSettings {
     /// From a stage settings object (a farm config's `scan` section): `rays` and `visible`, or their 2021
-    /// names `test_rays_num` and `visible_rays_num`; missing keys keep the defaults, the seed is the caller's.
+    /// names `test_rays_num` and `visible_rays_num`, and `max_wall_seconds`; missing keys keep the defaults,
+    /// the seed is the caller's.
     pub fn from_json(v: &serde_json::Value, seed: Option<u64>) -> Result<Self, CommandError> {
         let obj =
             v.as_object().ok_or_else(|| CommandError::input(format!("scan settings: expected an object, got {v}")))?;
         let mut s = ScanSettings { seed, ..ScanSettings::default() };
         for (key, value) in obj {
+            if key == "max_wall_seconds" {
+                s.max_wall_seconds = wall_seconds("scan", value)?;
+                continue;
+            }
             let n = value.as_u64().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
                 CommandError::input(format!("scan settings: `{key}` must be a whole number, got {value}"))
             })?;
@@ -59,9 +82,11 @@ pub struct ScanSummary {
     pub rays_cast: u64,
     /// The seed the ray directions came from.
     pub seed: u64,
-    /// The files written: the OBJ, then the segmentation.
+    /// The files written: the OBJ, then the segmentation (none when it ran out of time).
     pub outputs: Vec<PathBuf>,
     pub seconds: f64,
+    /// The scan passed its wall-time budget: nothing was written.
+    pub timed_out: bool,
 }
 
 /// The garment name of a stage file: its stem without a trailing `_sim` (`<name>_sim.obj` -> `<name>`).
@@ -98,10 +123,26 @@ pub fn scan_files(
     let labels = read_labels(segmentation, obj.positions.len(), mesh)?;
     let garment = obj.tri_mesh();
     let body_mesh = gf_geom::TriMesh { positions: body.positions.clone(), triangles: body.triangles.clone() };
-    let scan = gf_scan::scan(&garment, Some(&body_mesh), &options).map_err(|e| match e {
-        gf_scan::ScanError::Body(e) => CommandError::input(format!("{}: {e}", body.name)),
-        e => CommandError::input(format!("{}: {e}", mesh.display())),
-    })?;
+    let deadline = start + std::time::Duration::from_secs_f64(settings.max_wall_seconds);
+    let scan = match gf_scan::scan_until(&garment, Some(&body_mesh), &options, Some(deadline)) {
+        Ok(scan) => scan,
+        Err(gf_scan::ScanError::OutOfTime) => {
+            return Ok(ScanSummary {
+                name,
+                faces: garment.triangles.len(),
+                faces_removed: 0,
+                vertices: garment.positions.len(),
+                vertices_removed: 0,
+                rays_cast: 0,
+                seed,
+                outputs: Vec::new(),
+                seconds: start.elapsed().as_secs_f64(),
+                timed_out: true,
+            })
+        }
+        Err(gf_scan::ScanError::Body(e)) => return Err(CommandError::input(format!("{}: {e}", body.name))),
+        Err(e) => return Err(CommandError::input(format!("{}: {e}", mesh.display()))),
+    };
     let kept_labels =
         scan.carry(&labels).map_err(|e| CommandError::input(format!("{}: {e}", segmentation.display())))?;
     let header = format!(
@@ -131,13 +172,22 @@ pub fn scan_files(
         seed,
         outputs,
         seconds: start.elapsed().as_secs_f64(),
+        timed_out: false,
     })
 }
 
 pub fn run(args: &ScanArgs) -> Result<(), CommandError> {
     let body = body::load(args.body.as_deref())?;
-    let settings = ScanSettings { rays: args.rays, visible: args.visible, seed: args.seed };
+    let settings = ScanSettings { rays: args.rays, visible: args.visible, seed: args.seed, ..ScanSettings::default() };
     let s = scan_files(&args.mesh, &args.segmentation, &body, &settings, &args.output)?;
+    if s.timed_out {
+        return Err(CommandError::input(format!(
+            "{}: the scan passed its wall-time budget of {} s after {:.1} s; nothing written",
+            args.mesh.display(),
+            settings.max_wall_seconds,
+            s.seconds
+        )));
+    }
     println!(
         "{}: {} of {} faces removed ({} of {} vertices), {} rays, {:.2} s; wrote {}",
         s.name,

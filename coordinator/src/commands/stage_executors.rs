@@ -89,6 +89,13 @@ impl StageExecutor for DrapeExecutor {
     }
 }
 
+/// A stage cut short by its wall-time budget: a finished task with no files and the `timeout` flag (as a
+/// drape's), so the garment joins its stage's failure list and the worker goes on with the next task.
+/// Its wall time is the stage's timing, as for any task.
+fn timed_out() -> StageOutput {
+    StageOutput { files: Vec::new(), stats: StageStats { fails: vec!["timeout".into()], ..Default::default() } }
+}
+
 #[derive(Debug)]
 struct ScanExecutor;
 
@@ -101,6 +108,9 @@ impl StageExecutor for ScanExecutor {
         let body = task_body(task)?;
         progress();
         let s = super::scan::scan_files(mesh, seg, &body, &settings, scratch).map_err(failure)?;
+        if s.timed_out {
+            return Ok(timed_out());
+        }
         let mut stats = StageStats::default();
         stats.values.insert("faces_removed".into(), (s.faces_removed as u64).into());
         Ok(StageOutput { files: Stage::Scan.artifact_names(g), stats })
@@ -118,6 +128,9 @@ impl StageExecutor for RenderExecutor {
         let body = task_body(task)?;
         progress();
         let s = super::render::render_files(mesh, None, &body, &settings, scratch).map_err(failure)?;
+        if s.timed_out {
+            return Ok(timed_out());
+        }
         let mut stats = StageStats::default();
         stats.timings.insert("render_time".into(), s.seconds);
         let files = s.outputs.iter().filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect();

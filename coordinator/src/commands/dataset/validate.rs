@@ -61,6 +61,9 @@ pub(super) struct Expect<'a> {
     dead: BTreeMap<&'a str, BTreeSet<Stage>>,
     /// Garment -> its drape flags in the properties (what its stats file must list).
     drape_flags: BTreeMap<&'a str, BTreeSet<&'a str>>,
+    /// Scans and renders cut short by their wall-time budget (`<section>.stats.fails_by_kind.timeout`): they
+    /// delivered no files.
+    timed_out: BTreeMap<&'a str, BTreeSet<Stage>>,
     /// Width and height of the camera pictures.
     render_size: Option<(u32, u32)>,
     sampled_bodies: bool,
@@ -150,12 +153,19 @@ impl<'a> Expect<'a> {
             }
         };
         let sampled_bodies = ix.props["body"].get("sample").is_some();
-        Self { ix, failures: ix.failures(), dead, drape_flags, render_size, sampled_bodies }
+        let mut timed_out: BTreeMap<&str, BTreeSet<Stage>> = BTreeMap::new();
+        for stage in [Stage::Scan, Stage::Render] {
+            let list = ix.props[stage.section()]["stats"]["fails_by_kind"]["timeout"].as_array();
+            for n in list.into_iter().flatten().filter_map(Value::as_str) {
+                timed_out.entry(n).or_default().insert(stage);
+            }
+        }
+        Self { ix, failures: ix.failures(), dead, drape_flags, timed_out, render_size, sampled_bodies }
     }
 
     /// Whether files of `stage` may be missing for `name`: the 2021 rule excuses every listed failure; a
-    /// farm run delivers files for every finished task, so only dead letters (at this stage or upstream) and
-    /// drapes of patterns that could not be loaded (no mesh) are excused.
+    /// farm run delivers files for every finished task, so only dead letters (at this stage or upstream),
+    /// drapes of patterns that could not be loaded (no mesh) and timed-out scans and renders are excused.
     fn excused(&self, name: &str, stage: Stage) -> bool {
         match self.ix.origin {
             Origin::Original => self.failures.contains_key(name),
@@ -167,6 +177,9 @@ impl<'a> Expect<'a> {
                         return true;
                     }
                     s = st.upstream();
+                }
+                if self.timed_out.get(name).is_some_and(|t| t.contains(&stage)) {
+                    return true;
                 }
                 stage != Stage::Sample && self.drape_flags.get(name).is_some_and(|f| f.contains("pattern_loading"))
             }
