@@ -271,3 +271,31 @@ pub async fn serve(
     info!(%addr, "metrics listening");
     Ok((addr, server))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_histogram_puts_each_observation_in_its_bucket_and_the_rest_above_the_last() {
+        let h = AtomicHistogram::default();
+        for ms in [0.2, 3.0, 3.0, 20_000.0] {
+            h.observe(Duration::from_secs_f64(ms / 1000.0));
+        }
+        let (sum, count, buckets) = h.read();
+        assert_eq!(count, 4);
+        assert!((sum - 20.0062).abs() < 1e-6, "{sum}");
+        let per: Vec<u64> = buckets.iter().map(|b| b.1).collect();
+        assert_eq!(per, [1, 0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]);
+        assert_eq!(buckets.last().map(|b| b.0), Some(f64::MAX), "+Inf as prometheus-client spells it");
+    }
+
+    #[test]
+    fn counters_are_per_stage() {
+        let c = PerStage::default();
+        c.inc(Stage::Scan);
+        c.inc(Stage::Scan);
+        c.inc(Stage::Render);
+        assert_eq!([Stage::Sample, Stage::Drape, Stage::Scan, Stage::Render].map(|s| c.get(s)), [0, 0, 2, 1]);
+    }
+}
