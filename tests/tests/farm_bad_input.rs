@@ -319,6 +319,15 @@ fn stale_attempts_fail_their_precondition_and_a_late_completion_is_rejected() {
     };
     assert_eq!(code(s.rt.block_on(c.fail(fail))), Code::FailedPrecondition);
     assert_eq!(std::fs::read(s.dataset().join(&second.garment).join(&name)).unwrap(), b"new");
+    // The metrics saw it: four refused calls of attempt 1 (heartbeat, upload, complete, fail), lapsed leases
+    // (attempt 1, and any lease of the other garment w2 took while waiting) each queued again, one accepted
+    // completion.
+    let m = &s.farm.metrics;
+    let stage = gf_task::Stage::Drape;
+    assert_eq!(m.refused.get(stage), 4);
+    assert!(m.expired.get(stage) >= 1 && m.retries.get(stage) == m.expired.get(stage));
+    assert_eq!((m.completions.get(stage), m.dead_letters.get(stage)), (1, 0));
+    assert!(m.leases.get(stage) >= 2);
 }
 
 #[test]

@@ -275,7 +275,11 @@ impl Farm {
     /// Whether `at` holds its lease now, leased to `worker` when one is named (for uploads and downloads:
     /// the worker of a per-worker token).
     pub fn check_current(&self, at: &AttemptRef, worker: Option<&str>) -> Result<(), Error> {
-        self.lock().owned(at, worker).map(|_| ())
+        let r = self.lock().owned(at, worker).map(|_| ());
+        if let Err(e) = &r {
+            self.count_refused(at, e);
+        }
+        r
     }
 
     /// The local path of input `name` of the attempt `at` (leased to `worker` when one is named), if it is one
