@@ -291,7 +291,7 @@ impl Farm {
         worker: Option<&str>,
     ) -> Result<std::path::PathBuf, Error> {
         let st = self.lock();
-        let i = st.owned(at, worker)?;
+        let i = st.owned(at, worker).inspect_err(|e| self.count_refused(at, e))?;
         let task = self.leased_task(&st, i, at.attempt.0);
         if !task.inputs.iter().any(|a| a.name == *name) {
             return Err(Error::NotFound(format!("task {}: no input `{name}`", at.task)));
