@@ -2,6 +2,7 @@
 
 pub mod cdp;
 pub mod farm_support;
+pub mod netlab;
 pub mod studio_support;
 
 use serde_json::Value;

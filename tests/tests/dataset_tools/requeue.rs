@@ -52,7 +52,7 @@ fn sim_fails(props: &Value) -> BTreeMap<String, Vec<String>> {
 }
 
 fn no_change(d: &Path, req: &RequeueRequest) -> RequeueReport {
-    let opts = RunOptions { jobs: 1, db: None, progress: false };
+    let opts = RunOptions { jobs: 1, db: None, progress: false, metrics_listen: None };
     requeue_data(d, None, req, &opts, false).unwrap()
 }
 

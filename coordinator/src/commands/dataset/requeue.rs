@@ -205,7 +205,7 @@ pub fn run(args: &RequeueArgs) -> Result<(), CommandError> {
     let (report, target) = match (&args.coordinator, &args.data) {
         (Some(url), _) => (requeue_remote(url, read_token(&args.token)?, args.tls_ca.clone(), &req)?, url.clone()),
         (None, Some(dir)) => {
-            let opts = RunOptions { jobs: args.jobs, db: args.db.clone(), progress: !args.quiet };
+            let opts = RunOptions { jobs: args.jobs, db: args.db.clone(), progress: !args.quiet, metrics_listen: None };
             (requeue_data(dir, args.db.as_deref(), &req, &opts, args.queue_only)?, dir.display().to_string())
         }
         (None, None) => return Err(CommandError::input("give --coordinator URL or --data DIR")),
