@@ -192,7 +192,7 @@ fn apart_from_the_middle(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<bool
     let mut candidate = vec![true; positions.len()];
     let (lo, hi) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     let (xl, xh) = positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.x), h.max(p.x)));
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return vec![false; positions.len()];
     }
     let middle = 0.5 * (xl + xh);
