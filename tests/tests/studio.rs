@@ -297,6 +297,8 @@ fn dataset_endpoints_filter_page_and_serve_files_from_inside_only() {
     let status = json!({"dataset": "skirts", "garments": 5, "complete": false, "throughput": 1.5, "eta_seconds": 12.0,
         "workers": 2, "tasks": [], "stages": [{"stage": "drape", "waiting": 1, "ready": 1, "leased": 1, "done": 2, "retrying": 0, "dead": 1, "skipped": 0}]});
     std::fs::write(db.join("status.json"), status.to_string()).unwrap();
+    // A garment not rendered yet (a running dataset): the grid gives no image to ask for.
+    std::fs::remove_file(data.join(&names[4]).join(format!("{}_camera_front.png", names[4]))).unwrap();
     let before = snapshot(dir.path());
 
     let s = studio(None, std::slice::from_ref(&data), None);
@@ -324,6 +326,7 @@ fn dataset_endpoints_filter_page_and_serve_files_from_inside_only() {
     assert_eq!(c.get("/api/datasets/7/garments").unwrap().status, 404);
 
     // Thumbnails and files.
+    assert_eq!(all["items"][4]["front"], Value::Null, "no render yet");
     let front = all["items"][0]["front"].as_str().unwrap().to_owned();
     let img = c.get(&front).unwrap();
     assert_eq!(img.status, 200);

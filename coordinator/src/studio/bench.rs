@@ -65,7 +65,7 @@ pub fn generate_tree(dir: &Path, count: usize) -> Result<(), CommandError> {
 }
 
 pub fn run(args: &BenchStudioArgs) -> Result<(), CommandError> {
-    let scratch = std::env::temp_dir().join(format!("garmentfarm-bench-studio-{}", std::process::id()));
+    let scratch = std::env::temp_dir().join(format!("gf-bench-studio-{}", std::process::id()));
     let data = scratch.join("dataset");
     if args.count > 0 {
         let t = Instant::now();

@@ -165,7 +165,10 @@ fn nonempty(s: &Option<String>) -> Option<&str> {
 }
 
 /// The page of garments a query asks for (the work of one grid request: no file is read).
-pub fn grid_page(ix: &GarmentIndex, d: usize, q: &GridQuery) -> ApiResult<Value> {
+///
+/// A garment whose front render is not there yet (a running dataset) gets `"front": null`: one file check
+/// per garment shown, so the page never asks for a missing image.
+pub fn grid_page(ix: &GarmentIndex, root: &Path, d: usize, q: &GridQuery) -> ApiResult<Value> {
     let per_page = q.per_page.unwrap_or(48).clamp(1, MAX_PER_PAGE);
     let page = q.page.unwrap_or(1).max(1);
     let template = match nonempty(&q.template) {
@@ -196,7 +199,11 @@ pub fn grid_page(ix: &GarmentIndex, d: usize, q: &GridQuery) -> ApiResult<Value>
                 "name": r.name,
                 "template": ix.templates[r.template as usize],
                 "flags": r.flags.iter().map(|&f| &ix.flags[f as usize]).collect::<Vec<_>>(),
-                "front": format!("/files/{d}/{}/{}_camera_front.png", r.name, r.name),
+                "front": root
+                    .join(&r.name)
+                    .join(format!("{}_camera_front.png", r.name))
+                    .is_file()
+                    .then(|| format!("/files/{d}/{}/{}_camera_front.png", r.name, r.name)),
             }));
         }
         total += 1;
@@ -210,8 +217,8 @@ pub async fn garments(
     UrlPath(d): UrlPath<usize>,
     Query(q): Query<GridQuery>,
 ) -> ApiResult<Json<Value>> {
-    let ix = dataset(&st, d)?.index();
-    Ok(Json(grid_page(&ix, d, &q)?))
+    let view = dataset(&st, d)?;
+    Ok(Json(grid_page(&view.index(), &view.root, d, &q)?))
 }
 
 /// The folder of a garment the index knows (a name from a URL never reaches the file system otherwise).

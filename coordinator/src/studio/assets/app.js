@@ -359,7 +359,8 @@ async function datasetsPage(d, query) {
   $("#page").textContent = `page ${r.page} of ${r.pages}`;
   for (const g of r.items) {
     const card = el("a", { class: "card" + (g.flags.length ? " failed" : ""), href: `#/garment/${ds.id}/${encodeURIComponent(g.name)}`, "data-name": g.name },
-      el("img", { src: g.front, alt: g.name, loading: "lazy" }), el("div", { text: g.name }));
+      g.front ? el("img", { src: g.front, alt: g.name, loading: "lazy" }) : el("div", { class: "no-render", text: "not rendered yet" }),
+      el("div", { text: g.name }));
     for (const f of g.flags) card.append(el("span", { class: "flag", text: f }));
     grid.append(card);
   }
