@@ -272,3 +272,22 @@ pub fn metric_sum(m: &std::collections::BTreeMap<String, f64>, name: &str, filte
         .map(|(_, v)| v)
         .sum()
 }
+
+/// Asserts that two dataset folders hold the same files with the same bytes (timing fields aside, as
+/// `farm::crash::tree_difference` compares them), and that `a` has at least `min_files` files.
+pub fn assert_same_dataset(a: &Path, b: &Path, min_files: usize) {
+    use garmentfarm::farm::crash::{dataset_tree, tree_difference};
+    let (ta, tb) = (dataset_tree(a).unwrap(), dataset_tree(b).unwrap());
+    assert!(ta.len() >= min_files, "{}: {} files, at least {min_files} expected", a.display(), ta.len());
+    if let Some(d) = tree_difference(&ta, &tb) {
+        panic!("{} and {} differ: {d}", a.display(), b.display());
+    }
+}
+
+/// (task, attempt) of a process's events with this message.
+pub fn task_events(p: &Proc, message: &str) -> Vec<(String, u32)> {
+    p.events(message)
+        .iter()
+        .filter_map(|v| Some((v["span"]["task"].as_str()?.to_owned(), v["span"]["attempt"].as_u64()? as u32)))
+        .collect()
+}

@@ -5,11 +5,11 @@
 //! coordinator's Prometheus metrics agrees with what the run did.
 
 use garmentfarm::farm::core::Farm;
-use garmentfarm::farm::crash::{dataset_tree, tree_difference};
 use garmentfarm::farm::record::TaskState;
 use garmentfarm::farm::FarmPaths;
 use gf_tests::farm_support::{
-    coordinator_args, http_get, metric_sum, parse_metrics, read_addr, wait_for, worker_args, write_run_files, Proc,
+    assert_same_dataset, coordinator_args, http_get, metric_sum, parse_metrics, read_addr, task_events, wait_for,
+    worker_args, write_run_files, Proc,
 };
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -18,6 +18,9 @@ use std::time::Duration;
 const BIN: &str = env!("CARGO_BIN_EXE_garmentfarm-testbin");
 /// Every wait of these tests is bounded by this (a loaded 2-core machine is slow, never stuck).
 const LIMIT: Duration = Duration::from_secs(240);
+
+/// A dataset of 6 garments has more files than one per garment and stage.
+const DATASET_FILES: usize = 6 * 6 + 1;
 
 fn bin() -> PathBuf {
     PathBuf::from(BIN)
@@ -50,22 +53,6 @@ fn reference(dir: &Path, config: &Path) -> PathBuf {
     let st = p.wait(LIMIT);
     assert!(st.success(), "reference run failed:\n{}", p.log_text());
     out
-}
-
-fn assert_same_dataset(a: &Path, b: &Path) {
-    let (ta, tb) = (dataset_tree(a).unwrap(), dataset_tree(b).unwrap());
-    assert!(ta.len() > 6 * 6, "a dataset of 6 garments has files for every stage ({} files)", ta.len());
-    if let Some(d) = tree_difference(&ta, &tb) {
-        panic!("{} and {} differ: {d}", a.display(), b.display());
-    }
-}
-
-/// (task, attempt) of a worker's events with this message.
-fn task_events(p: &Proc, message: &str) -> Vec<(String, u32)> {
-    p.events(message)
-        .iter()
-        .filter_map(|v| Some((v["span"]["task"].as_str()?.to_owned(), v["span"]["attempt"].as_u64()? as u32)))
-        .collect()
 }
 
 /// Open a finished run's store and return (state, error classes and workers) of a task.
@@ -127,7 +114,7 @@ fn two_workers_make_the_dataset_and_a_killed_workers_task_is_redone_once() {
         task_events(&b, "completion acknowledged").into_iter().filter(|(t, _)| *t == task).map(|(_, a)| a).collect();
     assert_eq!(acks, vec![accepted], "B acknowledged {task} once, as the accepted attempt");
     assert!(task_events(&a, "completion acknowledged").iter().all(|(t, _)| *t != task));
-    assert_same_dataset(&want, &data);
+    assert_same_dataset(&want, &data, DATASET_FILES);
 }
 
 #[test]
@@ -178,7 +165,7 @@ fn a_worker_stopped_past_its_lease_is_rejected_when_it_comes_back() {
     assert!(task_events(&a, "completion acknowledged").iter().all(|(t, _)| *t != task));
     let (state, _) = task_record(&data, &task);
     assert!(matches!(state, TaskState::Done { attempt, .. } if attempt == accepted), "{state:?}");
-    assert_same_dataset(&want, &data);
+    assert_same_dataset(&want, &data, DATASET_FILES);
 }
 
 #[test]
@@ -209,7 +196,7 @@ fn three_workers_give_the_same_bytes_as_one() {
     }
     let done: usize = workers.iter().map(|w| w.events("completion acknowledged").len()).sum();
     assert_eq!(done, 6 * 3, "every leased task acknowledged once");
-    assert_same_dataset(&want, &data);
+    assert_same_dataset(&want, &data, DATASET_FILES);
     let props: Value = serde_json::from_slice(&std::fs::read(data.join("dataset_properties.json")).unwrap()).unwrap();
     assert_eq!(props["frozen"], true);
     assert_eq!(props["size"], 6);
@@ -248,7 +235,7 @@ fn a_killed_run_resumes_to_the_same_dataset() {
     p.wait(LIMIT);
     let mut p = Proc::start(&bin(), &args, &d.join("run2.log"), &[]);
     assert!(p.wait(LIMIT).success(), "resumed run:\n{}", p.log_text());
-    assert_same_dataset(&want, &data);
+    assert_same_dataset(&want, &data, DATASET_FILES);
     // The dataset folder holds only datapoint folders and files (the database is beside it).
     for e in std::fs::read_dir(&data).unwrap() {
         let p = e.unwrap().path();

@@ -7,10 +7,12 @@
 //! missing, and a machine without them fails the tests.
 
 use garmentfarm::farm::core::Farm;
-use garmentfarm::farm::crash::{dataset_tree, tree_difference};
+use garmentfarm::farm::crash::dataset_tree;
 use garmentfarm::farm::record::TaskState;
 use garmentfarm::farm::FarmPaths;
-use gf_tests::farm_support::{coordinator_args, read_addr, wait_for, worker_args, write_run_files, Proc};
+use gf_tests::farm_support::{
+    assert_same_dataset, coordinator_args, read_addr, task_events, wait_for, worker_args, write_run_files, Proc,
+};
 use gf_tests::netlab::{must, NetLab};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -65,22 +67,6 @@ fn reference(dir: &Path, config: &Path, env: &[(&str, String)]) -> PathBuf {
     let mut p = Proc::start(&bin(), &args, &dir.join("run.log"), env);
     assert!(p.wait(LIMIT).success(), "reference run failed:\n{}", p.log_text());
     out
-}
-
-fn assert_same_dataset(a: &Path, b: &Path, min_files: usize) {
-    let (ta, tb) = (dataset_tree(a).unwrap(), dataset_tree(b).unwrap());
-    assert!(ta.len() >= min_files, "{}: {} files", a.display(), ta.len());
-    if let Some(d) = tree_difference(&ta, &tb) {
-        panic!("{} and {} differ: {d}", a.display(), b.display());
-    }
-}
-
-/// (task, attempt) of a process's events with this message.
-fn task_events(p: &Proc, message: &str) -> Vec<(String, u32)> {
-    p.events(message)
-        .iter()
-        .filter_map(|v| Some((v["span"]["task"].as_str()?.to_owned(), v["span"]["attempt"].as_u64()? as u32)))
-        .collect()
 }
 
 /// (state, error classes and workers) of every task of a finished run.

@@ -22,13 +22,18 @@ pub trait Collider: Sync {
         self.proximity(p, max_distance)
     }
 
-    /// The proximity that node `i` of `m` sees: with or without the arms.
-    fn proximity_of(&self, m: &crate::model::Model, i: usize, p: Vec3, max_distance: f64) -> Option<Proximity> {
-        if m.ignores_arms[i] {
+    /// [`Collider::proximity_without_arms`] or [`Collider::proximity`].
+    fn proximity_where(&self, without_arms: bool, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        if without_arms {
             self.proximity_without_arms(p, max_distance)
         } else {
             self.proximity(p, max_distance)
         }
+    }
+
+    /// The proximity that node `i` of `m` sees: with or without the arms.
+    fn proximity_of(&self, m: &crate::model::Model, i: usize, p: Vec3, max_distance: f64) -> Option<Proximity> {
+        self.proximity_where(m.ignores_arms[i], p, max_distance)
     }
 
     /// Whether corner `c` (an index into [`Collider::corners`]) lies on an arm.

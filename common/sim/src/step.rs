@@ -345,11 +345,7 @@ fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64
 /// midpoint, lifted out to twice the thickness, so they meet around the body.
 fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, without_arms: bool, thickness: f64) -> Option<Vec3> {
     let mid = (a + b) * 0.5;
-    let pr = if without_arms {
-        collider.proximity_without_arms(mid, thickness)?
-    } else {
-        collider.proximity(mid, thickness)?
-    };
+    let pr = collider.proximity_where(without_arms, mid, thickness)?;
     (pr.distance < thickness).then(|| mid + pr.normal * (2.0 * thickness - pr.distance))
 }
 
@@ -388,11 +384,7 @@ fn push_off_body_corners(
             }
             // Only cloth on this side of the body: the cloth point must be in the band of a surface facing
             // the corner's way (or across a crease, as in an armpit), not on the far side of a thin part.
-            let pr = if without_arms {
-                collider.proximity_without_arms(hit.point, reach)?
-            } else {
-                collider.proximity(hit.point, reach)?
-            };
+            let pr = collider.proximity_where(without_arms, hit.point, reach)?;
             if pr.normal.dot(nrm) < -0.2 {
                 return None;
             }
