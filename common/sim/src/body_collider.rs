@@ -4,6 +4,7 @@
 use crate::collider::{Collider, Proximity};
 use crate::math::Vec3;
 use gf_geom::{Bvh, MeshSdf, Ray};
+use std::sync::OnceLock;
 
 /// Depth (cm) to which penetrating nodes are searched: deeper than any sewing or drape push-through.
 const DEEP_SEARCH_CM: f64 = 8.0;
@@ -23,10 +24,17 @@ pub struct MeshCollider {
     room: Vec<bool>,
     /// The floor the body stands on (the plane y = height), if any.
     floor: Option<f64>,
-    /// The body without its arms (see [`arm_vertices`]), when it has arms apart from the torso.
-    without_arms: Option<MeshSdf>,
+    /// The arms, found on first use (only GarmentCode's lower-body cloth asks).
+    arms: OnceLock<Arms>,
+}
+
+/// A body's arms (see [`arm_vertices`]).
+#[derive(Debug)]
+struct Arms {
+    /// The body without its arms, when it has arms apart from the torso.
+    without: Option<MeshSdf>,
     /// Per corner: on an arm.
-    corner_arm: Vec<bool>,
+    corner: Vec<bool>,
 }
 
 impl MeshCollider {
@@ -62,20 +70,28 @@ impl MeshCollider {
             .map(|e| e.map(|v| corner_of[v as usize]))
             .filter(|e| e[0] != u32::MAX && e[1] != u32::MAX && e[0] != e[1])
             .collect();
-        let arm = arm_vertices(positions, triangles);
-        let corner_arm = arm.iter().zip(&room).filter(|(_, r)| **r).map(|(a, _)| *a).collect();
-        // A triangle with a corner off the arm stays: the hole is cut inside the arm, clear of the torso.
-        let armless: Vec<[u32; 3]> =
-            triangles.iter().filter(|t| !t.iter().all(|&v| arm[v as usize])).copied().collect();
-        let without_arms = (armless.len() < triangles.len())
-            .then(|| Bvh::from_slices(positions, &armless).map(MeshSdf::new_lenient))
-            .transpose()?;
-        Ok(Self { sdf, corners, corner_edges, room, floor: None, without_arms, corner_arm })
+        Ok(Self { sdf, corners, corner_edges, room, floor: None, arms: OnceLock::new() })
+    }
+
+    fn arms(&self) -> &Arms {
+        self.arms.get_or_init(|| {
+            let mesh = self.bvh().mesh();
+            let arm = arm_vertices(&mesh.positions, &mesh.triangles);
+            let corner = arm.iter().zip(&self.room).filter(|(_, r)| **r).map(|(a, _)| *a).collect();
+            // A triangle with a corner off the arm stays: the hole is cut inside the arm, clear of the torso.
+            let armless: Vec<[u32; 3]> =
+                mesh.triangles.iter().filter(|t| !t.iter().all(|&v| arm[v as usize])).copied().collect();
+            // The positions built a BVH already, so this one builds too.
+            let without = (armless.len() < mesh.triangles.len())
+                .then(|| Bvh::from_slices(&mesh.positions, &armless).ok().map(MeshSdf::new_lenient))
+                .flatten();
+            Arms { without, corner }
+        })
     }
 
     /// Whether the body has arms apart from its torso, which cloth may be let through.
     pub fn has_separate_arms(&self) -> bool {
-        self.without_arms.is_some()
+        self.arms().without.is_some()
     }
 
     /// Nearest surface of `sdf` (or the floor) within `max_distance`.
@@ -135,11 +151,11 @@ impl Collider for MeshCollider {
     }
 
     fn proximity_without_arms(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
-        self.proximity_in(self.without_arms.as_ref().unwrap_or(&self.sdf), p, max_distance)
+        self.proximity_in(self.arms().without.as_ref().unwrap_or(&self.sdf), p, max_distance)
     }
 
     fn corner_on_arm(&self, c: usize) -> bool {
-        self.corner_arm.get(c).copied().unwrap_or(false)
+        self.arms().corner.get(c).copied().unwrap_or(false)
     }
 
     fn corners(&self) -> &[(Vec3, Vec3)] {

@@ -510,8 +510,8 @@ fn push_off_body_edges(
         .map(|&[a, b]| {
             let ((pa, na), (pb, nb)) = (corners[a as usize], corners[b as usize]);
             let hit = bvh.ray_closest(&Ray { origin: pa, dir: pb - pa, t_min: 0.0, t_max: 1.0 })?;
-            let on_arm = collider.corner_on_arm(a as usize) || collider.corner_on_arm(b as usize);
-            if on_arm && triangle_ignores_arms(m, hit.triangle) {
+            let on_arm = || collider.corner_on_arm(a as usize) || collider.corner_on_arm(b as usize);
+            if triangle_ignores_arms(m, hit.triangle) && on_arm() {
                 return None;
             }
             let q = pa + (pb - pa) * hit.t;
