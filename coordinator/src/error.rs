@@ -43,3 +43,40 @@ impl From<gf_pattern::FileError> for CommandError {
         }
     }
 }
+
+impl From<crate::dataset::DatasetError> for CommandError {
+    fn from(e: crate::dataset::DatasetError) -> Self {
+        match e {
+            crate::dataset::DatasetError::Input(m) => Self::Input(m),
+            crate::dataset::DatasetError::Io { path, source } => Self::Io { path, source },
+        }
+    }
+}
+
+impl From<crate::farm::FarmError> for CommandError {
+    fn from(e: crate::farm::FarmError) -> Self {
+        match e {
+            crate::farm::FarmError::Input(m) => Self::Input(m),
+            crate::farm::FarmError::Io { path, source } => Self::Io { path, source },
+            crate::farm::FarmError::Other(m) => Self::Other(anyhow::anyhow!(m)),
+        }
+    }
+}
+
+impl From<crate::templates::TemplateError> for CommandError {
+    fn from(e: crate::templates::TemplateError) -> Self {
+        Self::Input(e.0)
+    }
+}
+
+impl From<gf_scan::SettingsError> for CommandError {
+    fn from(e: gf_scan::SettingsError) -> Self {
+        Self::Input(e.0)
+    }
+}
+
+impl From<gf_render::SettingsError> for CommandError {
+    fn from(e: gf_render::SettingsError) -> Self {
+        Self::Input(e.0)
+    }
+}

@@ -4,13 +4,16 @@
 //! (`gf-pattern`, `gf-body`); `dataset` knows the 2021 dataset layout (folders, file names, the properties
 //! file) and writes files atomically.
 
+pub mod bench;
 pub mod cli;
 pub mod cli_farm;
 pub mod commands;
 pub mod dataset;
 pub mod error;
 pub mod farm;
+pub mod grade;
 pub mod studio;
+pub mod templates;
 pub mod terminal;
 
 pub use error::CommandError;
@@ -78,7 +81,7 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
             println!("wrote {}", args.output.display());
         }
         Command::Sample(args) => {
-            let templates = crate::commands::templates::load_all(&args.templates)?;
+            let templates = crate::templates::load_all(&args.templates)?;
             let opts = crate::commands::sample::SampleOptions {
                 count: args.count,
                 seed: args.seed,
@@ -101,17 +104,17 @@ pub fn run_command(command: Command) -> Result<(), CommandError> {
         Command::Drape(args) => crate::commands::drape::run(&args)?,
         Command::Scan(args) => crate::commands::scan::run(&args)?,
         Command::Render(args) => crate::commands::render::run(&args)?,
-        Command::Bench(BenchCommand::Sample(args)) => crate::commands::bench::sample(&args)?,
-        Command::Bench(BenchCommand::Mesh(args)) => crate::commands::bench::mesh(&args)?,
-        Command::Bench(BenchCommand::Drape(args)) => crate::commands::bench::drape(&args)?,
-        Command::Bench(BenchCommand::Scenarios(args)) => crate::commands::bench::scenarios(&args)?,
-        Command::Bench(BenchCommand::Dispatch(args)) => crate::commands::bench_farm::dispatch(&args)?,
-        Command::Bench(BenchCommand::Crash(args)) => crate::commands::bench_farm::crash(&args)?,
-        Command::Bench(BenchCommand::Scan(args)) => crate::commands::bench_stages::scan(&args)?,
-        Command::Bench(BenchCommand::Render(args)) => crate::commands::bench_stages::render(&args)?,
-        Command::Bench(BenchCommand::Studio(args)) => crate::studio::bench::run(&args)?,
+        Command::Bench(BenchCommand::Sample(args)) => crate::bench::pipeline::sample(&args)?,
+        Command::Bench(BenchCommand::Mesh(args)) => crate::bench::pipeline::mesh(&args)?,
+        Command::Bench(BenchCommand::Drape(args)) => crate::bench::pipeline::drape(&args)?,
+        Command::Bench(BenchCommand::Scenarios(args)) => crate::bench::pipeline::scenarios(&args)?,
+        Command::Bench(BenchCommand::Dispatch(args)) => crate::bench::dispatch::run(&args)?,
+        Command::Bench(BenchCommand::Crash(args)) => crate::bench::crash::run(&args)?,
+        Command::Bench(BenchCommand::Scan(args)) => crate::bench::stages::scan(&args)?,
+        Command::Bench(BenchCommand::Render(args)) => crate::bench::stages::render(&args)?,
+        Command::Bench(BenchCommand::Studio(args)) => crate::bench::studio::run(&args)?,
         Command::Bench(BenchCommand::Validate(args)) => {
-            crate::commands::dataset::validate_bench::run(&args.dir, args.count, args.repeat)?
+            crate::bench::validate::run(&args.dir, args.count, args.repeat)?
         }
         Command::Run(args) => {
             let r = crate::commands::run::run(&args)?;

@@ -276,7 +276,7 @@ pub fn metric_sum(m: &std::collections::BTreeMap<String, f64>, name: &str, filte
 /// Asserts that two dataset folders hold the same files with the same bytes (timing fields aside, as
 /// `farm::crash::tree_difference` compares them), and that `a` has at least `min_files` files.
 pub fn assert_same_dataset(a: &Path, b: &Path, min_files: usize) {
-    use garmentfarm::farm::crash::{dataset_tree, tree_difference};
+    use garmentfarm::bench::crash::{dataset_tree, tree_difference};
     let (ta, tb) = (dataset_tree(a).unwrap(), dataset_tree(b).unwrap());
     assert!(ta.len() >= min_files, "{}: {} files, at least {min_files} expected", a.display(), ta.len());
     if let Some(d) = tree_difference(&ta, &tb) {

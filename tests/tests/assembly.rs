@@ -20,7 +20,7 @@ fn all_templates() -> Vec<(String, Spec)> {
     paths
         .into_iter()
         .map(|p| {
-            let t = garmentfarm::commands::templates::load_file(&p).unwrap();
+            let t = garmentfarm::templates::load_file(&p).unwrap();
             (t.name, t.spec)
         })
         .collect()

@@ -23,7 +23,7 @@ fn rejected(text: &str, expect: &[&str]) {
     );
     assert!(!out.exists() && !data.exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing but the input is left");
-    let msg = garmentfarm::commands::templates::load_file(&file).unwrap_err().to_string();
+    let msg = garmentfarm::templates::load_file(&file).unwrap_err().to_string();
     assert!(msg.contains("broken.json"), "names the file: {msg}");
     for e in expect {
         assert!(msg.contains(e), "`{msg}` should mention `{e}`");

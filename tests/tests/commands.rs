@@ -140,7 +140,7 @@ fn own_templates_sample_100_designs_without_failure() {
     let templates = own_templates();
     assert!(templates.len() >= 6, "templates/ holds {} templates", templates.len());
     for t in templates {
-        let template = garmentfarm::commands::templates::load_file(&t).unwrap();
+        let template = garmentfarm::templates::load_file(&t).unwrap();
         for i in 0..100 {
             let seed = gf_pattern::sample::sample_seed(42, &template.name, i);
             let s =
@@ -153,7 +153,7 @@ fn own_templates_sample_100_designs_without_failure() {
 
 #[test]
 fn builtin_templates_are_the_files_in_templates() {
-    let builtin = garmentfarm::commands::templates::builtin().unwrap();
+    let builtin = garmentfarm::templates::builtin().unwrap();
     let files = own_templates();
     assert_eq!(builtin.len(), files.len());
     for (b, f) in builtin.iter().zip(&files) {

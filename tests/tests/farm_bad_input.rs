@@ -5,9 +5,9 @@
 
 #![allow(clippy::result_large_err)] // tonic::Status, as the client returns it
 
+use garmentfarm::bench::crash::dataset_tree;
 use garmentfarm::farm::config::RunConfig;
 use garmentfarm::farm::core::Farm;
-use garmentfarm::farm::crash::dataset_tree;
 use garmentfarm::farm::server::{self, Coordinator, ServeOptions};
 use garmentfarm::farm::FarmPaths;
 use gf_proto::auth::TokenSet;

@@ -6,8 +6,8 @@
 //! These tests need root, `ip` (iproute2), `nft` (nftables), `tc` and `mount`: `.ci/run` installs what is
 //! missing, and a machine without them fails the tests.
 
+use garmentfarm::bench::crash::dataset_tree;
 use garmentfarm::farm::core::Farm;
-use garmentfarm::farm::crash::dataset_tree;
 use garmentfarm::farm::record::TaskState;
 use garmentfarm::farm::FarmPaths;
 use gf_tests::farm_support::{

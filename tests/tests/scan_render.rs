@@ -287,13 +287,20 @@ fn stage_settings_come_from_json() {
     assert_eq!(s, ScanSettings { rays: 40, visible: 6, seed: Some(9), ..ScanSettings::default() });
     assert_eq!(ScanSettings::from_json(&json!({}), None).unwrap(), ScanSettings::default());
     let e = ScanSettings::from_json(&json!({"rayz": 3}), None).unwrap_err();
-    assert_eq!((e.exit_code(), e.to_string().as_str()), (2, "scan settings: unknown key `rayz`"));
+    assert_eq!(
+        (garmentfarm::CommandError::from(e.clone()).exit_code(), e.to_string().as_str()),
+        (2, "scan settings: unknown key `rayz`")
+    );
     assert!(ScanSettings::from_json(&json!({"rays": -1}), None).is_err());
     let r = RenderSettings::from_json(&json!({"size": 256, "garment_color": [0.1, 0.2, 0.3]})).unwrap();
     assert_eq!((r.options.size, r.garment_colour.0), (256, [0.1, 0.2, 0.3]));
     assert_eq!(RenderSettings::from_json(&json!({"garment_color": "#FFFFFF"})).unwrap().garment_colour.0, [1.0; 3]);
     for bad in [json!({"size": 0}), json!({"garment_color": [2, 0, 0]}), json!({"garment_color": 3}), json!([])] {
-        assert_eq!(RenderSettings::from_json(&bad).unwrap_err().exit_code(), 2, "{bad}");
+        assert_eq!(
+            garmentfarm::CommandError::from(RenderSettings::from_json(&bad).unwrap_err()).exit_code(),
+            2,
+            "{bad}"
+        );
     }
 }
 

@@ -35,7 +35,7 @@ fn template_endpoints_answer_as_apply_and_sample_do() {
     let d = c.get("/api/template?id=file:tee.json").unwrap();
     assert_eq!(d.status, 200, "{}", d.text());
     let d = d.json();
-    let tee = garmentfarm::commands::templates::load_file(&reference_templates().join("tee.json")).unwrap();
+    let tee = garmentfarm::templates::load_file(&reference_templates().join("tee.json")).unwrap();
     assert_eq!(d["parameters"].as_array().unwrap().len(), tee.spec.parameters.len());
     for (p, q) in tee.spec.parameters.iter().zip(d["parameters"].as_array().unwrap()) {
         assert_eq!(q["name"], json!(p.name));
@@ -87,10 +87,9 @@ fn template_endpoints_answer_as_apply_and_sample_do() {
     // Constraints are reported with what they measured and the scale they applied.
     let skirt = post(&mut c, "/api/draw", json!({"id": "file:skirt_2_panels_smaller_front.json", "values": {}})).json();
     let cons = skirt["constraints"].as_array().unwrap();
-    let spec =
-        garmentfarm::commands::templates::load_file(&reference_templates().join("skirt_2_panels_smaller_front.json"))
-            .unwrap()
-            .spec;
+    let spec = garmentfarm::templates::load_file(&reference_templates().join("skirt_2_panels_smaller_front.json"))
+        .unwrap()
+        .spec;
     assert_eq!(cons.len(), spec.constraints.len());
     if let Some(k) = cons.first() {
         assert!(k["items"].as_array().unwrap().iter().all(|i| i["length_cm"].as_f64().is_some_and(|l| l > 0.0)));
@@ -123,12 +122,12 @@ fn a_self_intersecting_panel_is_named() {
     // Each parameter of each template at its range ends and beyond them (the API takes any value, as
     // `apply` does; the page's sliders stay in range): the panel named must be the library's.
     let list = c.get("/api/templates").unwrap().json();
-    let builtin = garmentfarm::commands::templates::builtin().unwrap();
+    let builtin = garmentfarm::templates::builtin().unwrap();
     let mut found = 0;
     for t in list["templates"].as_array().unwrap() {
         let id = t["id"].as_str().unwrap();
         let tpl = match id.strip_prefix("file:") {
-            Some(f) => garmentfarm::commands::templates::load_file(&reference_templates().join(f)).unwrap(),
+            Some(f) => garmentfarm::templates::load_file(&reference_templates().join(f)).unwrap(),
             None => builtin.iter().find(|x| format!("builtin:{}", x.file_name) == id).unwrap().clone(),
         };
         for p in &tpl.spec.parameters {
@@ -196,8 +195,7 @@ fn bad_requests_get_4xx_with_messages() {
     assert_eq!(r.status, 422);
 
     // Uploads: apply's message, a size limit.
-    let apply_err =
-        garmentfarm::commands::templates::load_file(&templates.join("broken.json")).unwrap_err().to_string();
+    let apply_err = garmentfarm::templates::load_file(&templates.join("broken.json")).unwrap_err().to_string();
     let detail = apply_err.split_once(": ").unwrap().1.to_owned();
     let r = c.post("/api/templates/upload?name=broken.json", broken.as_bytes()).unwrap();
     assert_eq!(r.status, 422);

@@ -144,7 +144,7 @@ fn studio_pages_in_headless_chromium() {
     broken["pattern"]["panels"]["front"]["vertices"] = json!("not a list");
     let bad = dir.path().join("broken.json");
     std::fs::write(&bad, serde_json::to_string_pretty(&broken).unwrap()).unwrap();
-    let detail = garmentfarm::commands::templates::load_file(&bad).unwrap_err().to_string();
+    let detail = garmentfarm::templates::load_file(&bad).unwrap_err().to_string();
     let detail = detail.split_once(": ").unwrap().1.to_owned();
     b.set_file("#upload", &bad);
     let shown =

@@ -41,6 +41,7 @@ mod error;
 mod image;
 mod raster;
 mod scene;
+pub mod settings;
 mod shade;
 
 #[cfg(test)]
@@ -52,6 +53,7 @@ pub use error::RenderError;
 pub use image::RgbImage;
 pub use raster::{render, render_until};
 pub use scene::{Paint, RenderMesh, Scene};
+pub use settings::{parse_colour, RenderSettings, SettingsError};
 
 /// Image size in pixels (square) of the renders.
 pub const DEFAULT_SIZE: u32 = 800;

@@ -39,6 +39,7 @@ mod camera_box;
 mod error;
 mod ray_directions;
 mod remove_invisible;
+pub mod settings;
 mod visibility;
 
 #[cfg(test)]
@@ -50,6 +51,7 @@ pub use camera_box::CameraBox;
 pub use error::ScanError;
 pub use ray_directions::{face_directions, DirectionStream};
 pub use remove_invisible::{remove_faces, Scan};
+pub use settings::{ScanSettings, SettingsError};
 pub use visibility::{visible_faces, visible_faces_until, Visibility};
 
 use gf_geom::TriMesh;

@@ -2,20 +2,15 @@
 
 pub mod apply;
 pub mod assemble;
-pub mod bench;
-pub mod bench_farm;
-pub mod bench_stages;
 pub mod body;
 pub mod coordinator;
 pub mod dataset;
 pub mod drape;
 pub mod garment_obj;
-pub mod grade;
 pub mod render;
 pub mod run;
 pub mod sample;
 pub mod scan;
 pub mod stage_executors;
 pub mod status;
-pub mod templates;
 pub mod worker;

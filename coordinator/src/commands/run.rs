@@ -9,5 +9,5 @@ pub fn run(args: &RunArgs) -> Result<RunReport, CommandError> {
     let config = args.config.as_deref().map(RunConfig::from_file).transpose()?;
     let opts =
         RunOptions { jobs: args.jobs, db: args.db.clone(), progress: !args.quiet, metrics_listen: args.metrics_listen };
-    run_local(config, &args.output, &opts, gf_worker::executors())
+    Ok(run_local(config, &args.output, &opts, gf_worker::executors())?)
 }

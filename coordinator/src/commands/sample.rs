@@ -1,9 +1,9 @@
 //! `garmentfarm sample`: a dataset of designs in the 2021 layout (SPEC B.11.1), built in a scratch folder
 //! beside the target and renamed into place, so an interrupted run never leaves a half dataset.
 
-use super::templates::Template;
 use crate::dataset::atomic::write_atomic;
 use crate::dataset::{layout, properties};
+use crate::templates::Template;
 use crate::CommandError;
 use gf_pattern::draw::Drawing;
 use gf_pattern::sample::{sample_design, sample_seed};

@@ -8,8 +8,8 @@ use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskI
 use std::path::Path;
 use std::sync::Arc;
 
-fn failure(e: CommandError) -> StageFailure {
-    match e {
+fn failure(e: impl Into<CommandError>) -> StageFailure {
+    match e.into() {
         // The same input fails the same way on any worker.
         CommandError::Input(m) => StageFailure::permanent(m),
         other => StageFailure::retryable(other.to_string()),
@@ -107,7 +107,8 @@ impl StageExecutor for ScanExecutor {
         let g = &task.garment;
         let mesh = input(task, &format!("{g}_sim.obj"))?;
         let seg = input(task, &format!("{g}_sim_segmentation.txt"))?;
-        let settings = super::scan::ScanSettings::from_json(&task.config, Some(task.seed)).map_err(failure)?;
+        let settings = super::scan::ScanSettings::from_json(&task.config, Some(task.seed))
+            .map_err(|e| StageFailure::permanent(e.to_string()))?;
         let body = task_body(task)?;
         progress();
         let s = super::scan::scan_files(mesh, seg, &body, &settings, scratch).map_err(failure)?;
@@ -127,7 +128,8 @@ impl StageExecutor for RenderExecutor {
     fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
         let g = &task.garment;
         let mesh = input(task, &format!("{g}_sim.obj"))?;
-        let settings = super::render::RenderSettings::from_json(&task.config).map_err(failure)?;
+        let settings = super::render::RenderSettings::from_json(&task.config)
+            .map_err(|e| StageFailure::permanent(e.to_string()))?;
         let body = task_body(task)?;
         progress();
         let s = super::render::render_files(mesh, None, &body, &settings, scratch).map_err(failure)?;

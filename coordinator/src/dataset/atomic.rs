@@ -1,13 +1,13 @@
 //! Atomic file writes: a temporary file in the same folder, then a rename, so readers never see half a file.
 
-use crate::CommandError;
+use crate::dataset::DatasetError;
 use std::io::Write;
 use std::path::Path;
 
 /// Write `bytes` to `path` through `<path>.tmp-<pid>` and a rename; with `durable`, fsync the file before the
 /// rename and its folder after it, so the new name survives a power cut too.
-pub fn write_atomic(path: &Path, bytes: &[u8], durable: bool) -> Result<(), CommandError> {
-    let name = path.file_name().ok_or_else(|| CommandError::input(format!("{}: not a file path", path.display())))?;
+pub fn write_atomic(path: &Path, bytes: &[u8], durable: bool) -> Result<(), DatasetError> {
+    let name = path.file_name().ok_or_else(|| DatasetError::input(format!("{}: not a file path", path.display())))?;
     let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -25,6 +25,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8], durable: bool) -> Result<(), Comm
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        CommandError::io(path, e)
+        DatasetError::io(path, e)
     })
 }

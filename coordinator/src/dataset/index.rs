@@ -3,7 +3,7 @@
 //! both keep one folder per datapoint and the failure lists under `<section>.stats.fails`.
 
 use crate::dataset::layout::PROPERTIES_FILE;
-use crate::CommandError;
+use crate::dataset::DatasetError;
 use gf_task::Stage;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -48,12 +48,12 @@ pub struct DatasetIndex {
 }
 
 /// `dataset_properties.json` of `dir`, parsed; errors name the file.
-pub fn read_properties(dir: &Path) -> Result<Value, CommandError> {
+pub fn read_properties(dir: &Path) -> Result<Value, DatasetError> {
     let path = dir.join(PROPERTIES_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
-    let v: Value = serde_json::from_str(&text).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| DatasetError::input(format!("{}: {e}", path.display())))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| DatasetError::input(format!("{}: {e}", path.display())))?;
     if !v.is_object() {
-        return Err(CommandError::input(format!("{}: expected a JSON object", path.display())));
+        return Err(DatasetError::input(format!("{}: expected a JSON object", path.display())));
     }
     Ok(v)
 }
@@ -115,20 +115,20 @@ pub fn fail_lists(props: &Value) -> Result<Vec<FailList>, String> {
 
 impl DatasetIndex {
     /// Read `dir`: its properties and the list of its subfolders (nothing inside them is read).
-    pub fn open(dir: &Path) -> Result<Self, CommandError> {
+    pub fn open(dir: &Path) -> Result<Self, DatasetError> {
         let props = read_properties(dir)?;
         let file = dir.join(PROPERTIES_FILE);
-        let bad = |m: String| CommandError::input(format!("{}: {m}", file.display()));
+        let bad = |m: String| DatasetError::input(format!("{}: {m}", file.display()));
         let templates = template_names(&props).map_err(bad)?;
         let fail_lists = fail_lists(&props).map_err(bad)?;
         let origin = if props.get("farm").is_some() { Origin::Farm } else { Origin::Original };
         let stages =
             Stage::ALL.into_iter().filter(|s| *s == Stage::Sample || props.get(s.section()).is_some()).collect();
         let mut folders = Vec::new();
-        for e in std::fs::read_dir(dir).map_err(|e| CommandError::io(dir, e))? {
-            let e = e.map_err(|e| CommandError::io(dir, e))?;
+        for e in std::fs::read_dir(dir).map_err(|e| DatasetError::io(dir, e))? {
+            let e = e.map_err(|e| DatasetError::io(dir, e))?;
             let name = e.file_name().to_string_lossy().into_owned();
-            if e.file_type().map_err(|err| CommandError::io(e.path(), err))?.is_dir() && name != RENDERS_FOLDER {
+            if e.file_type().map_err(|err| DatasetError::io(e.path(), err))?.is_dir() && name != RENDERS_FOLDER {
                 folders.push(name);
             }
         }

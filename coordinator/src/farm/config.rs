@@ -18,8 +18,8 @@
 //! ```
 //! Paths are relative to the config file's folder.
 
-use crate::commands::templates::{self, Template};
-use crate::CommandError;
+use super::FarmError;
+use crate::templates::{self, Template};
 use gf_pattern::IntersectionTest;
 use gf_task::{check_component, Stage};
 use serde::{Deserialize, Serialize};
@@ -59,7 +59,7 @@ pub enum BodySpec {
     Obj { file_name: String, path: PathBuf, sha256: String },
     /// Our body, one per garment drawn by the sampler (`sample`, as in the config), written by the sample
     /// stage as `<name>_body.json` (and `<name>_body.obj` with `write_mesh`) and rebuilt by every stage.
-    /// With `grade`, each design is graded to its body (`commands::grade`) before it is written and draped.
+    /// With `grade`, each design is graded to its body (`grade`) before it is written and draped.
     Sample { sample: Value, write_mesh: bool, grade: bool },
 }
 
@@ -93,8 +93,8 @@ pub struct RunConfig {
     pub backoff_max_ms: u64,
 }
 
-fn bad(file: &str, path: &str, msg: impl std::fmt::Display) -> CommandError {
-    CommandError::input(format!("{file}: {path}: {msg}"))
+fn bad(file: &str, path: &str, msg: impl std::fmt::Display) -> FarmError {
+    FarmError::input(format!("{file}: {path}: {msg}"))
 }
 
 impl RunConfig {
@@ -121,7 +121,7 @@ impl RunConfig {
     }
 
     /// The templates, loaded and normalised.
-    pub fn load_templates(&self) -> Result<Vec<Template>, CommandError> {
+    pub fn load_templates(&self) -> Result<Vec<Template>, FarmError> {
         self.templates.iter().map(|t| template_from_text(&t.name, &t.file_name, &t.origin, &t.text, t.fixed)).collect()
     }
 
@@ -140,7 +140,7 @@ impl RunConfig {
 
     /// The default (demo) dataset: every built-in template, `DEFAULT_COUNT` designs each, our default
     /// body, and the stages this build can run (`leased` = stages with an executor here).
-    pub fn demo(leased: &[Stage]) -> Result<Self, CommandError> {
+    pub fn demo(leased: &[Stage]) -> Result<Self, FarmError> {
         Self::from_value(&Self::demo_json(leased), "default config", Path::new("."))
     }
 
@@ -161,16 +161,16 @@ impl RunConfig {
     }
 
     /// Read and resolve a config file.
-    pub fn from_file(path: &Path) -> Result<Self, CommandError> {
+    pub fn from_file(path: &Path) -> Result<Self, FarmError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{file}: {e}")))?;
-        let v: Value = serde_json::from_str(&text).map_err(|e| CommandError::input(format!("{file}: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| FarmError::input(format!("{file}: {e}")))?;
+        let v: Value = serde_json::from_str(&text).map_err(|e| FarmError::input(format!("{file}: {e}")))?;
         let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         Self::from_value(&v, &file, base)
     }
 
     /// Resolve a parsed config; `file` names it in messages, `base` anchors relative paths.
-    pub fn from_value(v: &Value, file: &str, base: &Path) -> Result<Self, CommandError> {
+    pub fn from_value(v: &Value, file: &str, base: &Path) -> Result<Self, FarmError> {
         let obj = v.as_object().ok_or_else(|| bad(file, "$", "expected a JSON object"))?;
         const KEYS: &[&str] = &[
             "name",
@@ -215,7 +215,7 @@ impl RunConfig {
         }
         let stages = parse_stages(obj.get("stages"), file)?;
         let (intersection_test, sample_max_attempts) = parse_sample(obj.get("sample"), file)?;
-        let section = |k: &str| -> Result<Value, CommandError> {
+        let section = |k: &str| -> Result<Value, FarmError> {
             match obj.get(k) {
                 None => Ok(json!({})),
                 Some(v @ Value::Object(_)) => Ok(v.clone()),
@@ -276,7 +276,7 @@ impl RunConfig {
 /// Check the settings section of a leased stage (`sim`, `scan` or `render`) as the stage code reads it; an
 /// error names `file` and the JSON path under `at` (`$.sim` in a run config, `$` for a file that is the
 /// section itself).
-pub fn check_stage_settings(stage: Stage, v: &Value, file: &str, at: &str) -> Result<(), CommandError> {
+pub fn check_stage_settings(stage: Stage, v: &Value, file: &str, at: &str) -> Result<(), FarmError> {
     if !v.is_object() {
         return Err(bad(file, at, "expected a JSON object"));
     }
@@ -285,8 +285,8 @@ pub fn check_stage_settings(stage: Stage, v: &Value, file: &str, at: &str) -> Re
             gf_sim::config::ConfigError::Invalid { field, message } => bad(file, &format!("{at}.{field}"), message),
             gf_sim::config::ConfigError::Json(m) => bad(file, at, m),
         }),
-        Stage::Scan => crate::commands::scan::ScanSettings::from_json(v, None).map(drop).map_err(|e| bad(file, at, e)),
-        Stage::Render => crate::commands::render::RenderSettings::from_json(v).map(drop).map_err(|e| bad(file, at, e)),
+        Stage::Scan => gf_scan::ScanSettings::from_json(v, None).map(drop).map_err(|e| bad(file, at, e)),
+        Stage::Render => gf_render::RenderSettings::from_json(v).map(drop).map_err(|e| bad(file, at, e)),
         Stage::Sample => Err(bad(file, at, "sampling has no stage settings to change")),
     }
 }
@@ -299,7 +299,7 @@ fn valid_chain(leased: &[Stage]) -> Vec<Stage> {
     [Stage::Drape, Stage::Scan, Stage::Render].into_iter().filter(|s| leased.contains(s)).collect()
 }
 
-fn uint(obj: &Map<String, Value>, key: &str, file: &str) -> Result<Option<u64>, CommandError> {
+fn uint(obj: &Map<String, Value>, key: &str, file: &str) -> Result<Option<u64>, FarmError> {
     match obj.get(key) {
         None => Ok(None),
         Some(v) => {
@@ -308,7 +308,7 @@ fn uint(obj: &Map<String, Value>, key: &str, file: &str) -> Result<Option<u64>, 
     }
 }
 
-fn number(v: Option<&Value>, path: &str, file: &str) -> Result<Option<f64>, CommandError> {
+fn number(v: Option<&Value>, path: &str, file: &str) -> Result<Option<f64>, FarmError> {
     match v {
         None => Ok(None),
         Some(v) => match v.as_f64() {
@@ -318,7 +318,7 @@ fn number(v: Option<&Value>, path: &str, file: &str) -> Result<Option<f64>, Comm
     }
 }
 
-/// A template from its JSON text: loaded, normalised, restored to its defaults (as `commands::templates`);
+/// A template from its JSON text: loaded, normalised, restored to its defaults (as `templates`);
 /// a finished design (`fixed`) keeps its values.
 pub fn template_from_text(
     name: &str,
@@ -326,12 +326,12 @@ pub fn template_from_text(
     origin: &str,
     text: &str,
     fixed: bool,
-) -> Result<Template, CommandError> {
+) -> Result<Template, FarmError> {
     let spec = templates::parse(origin, text)?;
-    templates::from_spec(name.to_owned(), file_name.to_owned(), origin.to_owned(), spec, !fixed)
+    Ok(templates::from_spec(name.to_owned(), file_name.to_owned(), origin.to_owned(), spec, !fixed)?)
 }
 
-fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<TemplateEntry>, CommandError> {
+fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<TemplateEntry>, FarmError> {
     let list = match v {
         Some(Value::Array(a)) if !a.is_empty() => a,
         Some(Value::Array(_)) => return Err(bad(file, "$.templates", "empty list")),
@@ -339,7 +339,7 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
         Some(_) => return Err(bad(file, "$.templates", "expected a list")),
     };
     let mut out: Vec<TemplateEntry> = Vec::new();
-    let mut push = |entry: TemplateEntry, at: &str| -> Result<(), CommandError> {
+    let mut push = |entry: TemplateEntry, at: &str| -> Result<(), FarmError> {
         check_component(&entry.name).map_err(|e| bad(file, at, format!("template name: {e}")))?;
         // A garbage template is refused here, before anything starts.
         let t = template_from_text(&entry.name, &entry.file_name, &entry.origin, &entry.text, entry.fixed)
@@ -414,7 +414,7 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
 
 /// The spec files of a `{"spec": FILE}` entry, or of `{"specs": DIR}`: every `*specification.json` in DIR
 /// and in its sub-folders one level down (GarmentCode's and the 2021 layout), sorted by path.
-fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Result<Vec<PathBuf>, CommandError> {
+fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Result<Vec<PathBuf>, FarmError> {
     if let Some(k) = o.keys().find(|k| !["spec", "specs"].contains(&k.as_str())) {
         return Err(bad(file, &format!("{at}.{k}"), "unknown key beside spec/specs (a spec is one garment: no count)"));
     }
@@ -422,7 +422,7 @@ fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Res
         (Some(Value::String(p)), None) => Ok(vec![base.join(p)]),
         (None, Some(Value::String(d))) => {
             let dir = base.join(d);
-            let list = |d: &Path| -> Result<Vec<PathBuf>, CommandError> {
+            let list = |d: &Path| -> Result<Vec<PathBuf>, FarmError> {
                 let rd = std::fs::read_dir(d)
                     .map_err(|e| bad(file, &format!("{at}.specs"), format!("{}: {e}", d.display())))?;
                 Ok(rd.filter_map(|e| e.ok().map(|e| e.path())).collect())
@@ -450,7 +450,7 @@ fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Res
     }
 }
 
-fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, CommandError> {
+fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, FarmError> {
     match v {
         None => Ok(BodySpec::Default),
         Some(Value::String(s)) if s == "default" => Ok(BodySpec::Default),
@@ -484,7 +484,7 @@ fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, Co
     }
 }
 
-fn parse_stages(v: Option<&Value>, file: &str) -> Result<Vec<Stage>, CommandError> {
+fn parse_stages(v: Option<&Value>, file: &str) -> Result<Vec<Stage>, FarmError> {
     let list = match v {
         None => return Ok(vec![Stage::Sample]),
         Some(Value::Array(a)) => a,
@@ -514,7 +514,7 @@ fn parse_stages(v: Option<&Value>, file: &str) -> Result<Vec<Stage>, CommandErro
     Ok(stages)
 }
 
-fn parse_sample(v: Option<&Value>, file: &str) -> Result<(String, u32), CommandError> {
+fn parse_sample(v: Option<&Value>, file: &str) -> Result<(String, u32), FarmError> {
     let mut test = "curve".to_owned();
     let mut max = gf_pattern::sample::DEFAULT_MAX_ATTEMPTS;
     match v {

@@ -10,8 +10,8 @@ use super::plan::Plan;
 use super::record::{RunMeta, TaskRecord, TaskState, META_KEY, TASK_PREFIX};
 use super::state::{Begin, Policy, State, COORDINATOR_WORKER};
 use super::store::{SharedStore, Write};
+use super::FarmError;
 use super::FarmPaths;
-use crate::CommandError;
 use gf_proto::Error;
 use gf_task::{
     stage_seed, ArtifactEntry, ArtifactName, Attempt, AttemptRef, Completion, FailReport, LeaseRequest, LeasedTask,
@@ -54,16 +54,15 @@ fn storage(e: super::store::StoreError) -> Error {
 impl Farm {
     /// Open the run stored in `store`, or create it from `config`. On resume the config, when given, must be
     /// the one the run was created with.
-    pub fn open(store: SharedStore, paths: FarmPaths, config: Option<RunConfig>) -> Result<Arc<Farm>, CommandError> {
-        let other = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
+    pub fn open(store: SharedStore, paths: FarmPaths, config: Option<RunConfig>) -> Result<Arc<Farm>, FarmError> {
+        let other = |e: super::store::StoreError| FarmError::other(format!("{}: {e}", paths.db.display()));
         let meta = match store.get(META_KEY).map_err(other)? {
             Some(bytes) => {
-                let meta: RunMeta = serde_json::from_slice(&bytes).map_err(|e| {
-                    CommandError::Other(anyhow::anyhow!("{}: bad meta record: {e}", paths.db.display()))
-                })?;
+                let meta: RunMeta = serde_json::from_slice(&bytes)
+                    .map_err(|e| FarmError::other(format!("{}: bad meta record: {e}", paths.db.display())))?;
                 if let Some(c) = &config {
                     if c.fingerprint() != meta.config.fingerprint() {
-                        return Err(CommandError::input(format!(
+                        return Err(FarmError::input(format!(
                             "{}: this run was started with another dataset config; give the same config to resume \
                              it, or another output folder",
                             paths.dataset.display()
@@ -74,7 +73,7 @@ impl Farm {
                 // this folder would hand out another run's garments.
                 let here = paths.dataset.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 if meta.folder != here {
-                    return Err(CommandError::input(format!(
+                    return Err(FarmError::input(format!(
                         "{}: this database belongs to the run of dataset `{}`, not to `{}` ({}); give that \
                          run's own database (--db), or move the folder back to its name",
                         paths.db.display(),
@@ -87,7 +86,7 @@ impl Farm {
             }
             None => {
                 let config = config.ok_or_else(|| {
-                    CommandError::input(format!("{}: no run here (start one with a config)", paths.db.display()))
+                    FarmError::input(format!("{}: no run here (start one with a config)", paths.db.display()))
                 })?;
                 Self::create(&store, &paths, config)?
             }
@@ -102,29 +101,29 @@ impl Farm {
     }
 
     /// Open a stored run to look at it (status, checks): nothing is written to the dataset or the store.
-    pub fn inspect(store: SharedStore, paths: FarmPaths) -> Result<Arc<Farm>, CommandError> {
+    pub fn inspect(store: SharedStore, paths: FarmPaths) -> Result<Arc<Farm>, FarmError> {
         let bytes = store
             .get(META_KEY)
-            .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display())))?
-            .ok_or_else(|| CommandError::input(format!("{}: no run here", paths.db.display())))?;
+            .map_err(|e| FarmError::other(format!("{}: {e}", paths.db.display())))?
+            .ok_or_else(|| FarmError::input(format!("{}: no run here", paths.db.display())))?;
         let meta: RunMeta = serde_json::from_slice(&bytes)
-            .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: bad meta record: {e}", paths.db.display())))?;
+            .map_err(|e| FarmError::other(format!("{}: bad meta record: {e}", paths.db.display())))?;
         Self::open_plan(store, paths, Plan::new(meta)?)
     }
 
     /// Open a run whose plan is already made (its records must be in the store).
-    pub fn open_plan(store: SharedStore, paths: FarmPaths, plan: Plan) -> Result<Arc<Farm>, CommandError> {
-        let other = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
+    pub fn open_plan(store: SharedStore, paths: FarmPaths, plan: Plan) -> Result<Arc<Farm>, FarmError> {
+        let other = |e: super::store::StoreError| FarmError::other(format!("{}: {e}", paths.db.display()));
         let mut records: HashMap<Vec<u8>, Vec<u8>> =
             store.scan_prefix(TASK_PREFIX).map_err(other)?.into_iter().collect();
         let mut tasks = Vec::with_capacity(plan.tasks.len());
         for (g, id) in &plan.tasks {
             let key = super::record::task_key(id);
             let bytes = records.remove(&key).ok_or_else(|| {
-                CommandError::Other(anyhow::anyhow!("{}: the store has no record of task {id}", paths.db.display()))
+                FarmError::other(format!("{}: the store has no record of task {id}", paths.db.display()))
             })?;
             let rec = TaskRecord::decode(&bytes)
-                .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: task {id}: {e}", paths.db.display())))?;
+                .map_err(|e| FarmError::other(format!("{}: task {id}: {e}", paths.db.display())))?;
             tasks.push((id.clone(), *g, rec));
         }
         let c = &plan.meta.config;
@@ -151,12 +150,12 @@ impl Farm {
         Ok(Arc::new(farm))
     }
 
-    fn create(store: &SharedStore, paths: &FarmPaths, config: RunConfig) -> Result<RunMeta, CommandError> {
+    fn create(store: &SharedStore, paths: &FarmPaths, config: RunConfig) -> Result<RunMeta, FarmError> {
         let folder = paths
             .dataset
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
-            .ok_or_else(|| CommandError::input(format!("{}: not a folder path", paths.dataset.display())))?;
+            .ok_or_else(|| FarmError::input(format!("{}: not a folder path", paths.dataset.display())))?;
         let meta = RunMeta { version: 1, config, folder };
         let plan = Plan::new(meta.clone())?;
         Self::store_new_plan(store, paths, &plan)?;
@@ -166,7 +165,7 @@ impl Farm {
 
     /// Store the meta record and the first record of every task of a new run, in one durable batch: a task
     /// whose upstream stage is not part of the run is ready at once, the others wait.
-    pub fn store_new_plan(store: &SharedStore, paths: &FarmPaths, plan: &Plan) -> Result<(), CommandError> {
+    pub fn store_new_plan(store: &SharedStore, paths: &FarmPaths, plan: &Plan) -> Result<(), FarmError> {
         let mut writes: Vec<Write> =
             vec![(META_KEY.to_vec(), Some(serde_json::to_vec(&plan.meta).expect("meta serialises")))];
         let c = &plan.meta.config;
@@ -175,7 +174,7 @@ impl Farm {
             let st = if ready { TaskState::Ready { not_before_ms: 0 } } else { TaskState::Waiting };
             writes.push((super::record::task_key(id), Some(TaskRecord::new(st).encode())));
         }
-        store.commit(&writes).map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display())))
+        store.commit(&writes).map_err(|e| FarmError::other(format!("{}: {e}", paths.db.display())))
     }
 
     fn lock(&self) -> MutexGuard<'_, State> {

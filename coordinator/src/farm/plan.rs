@@ -5,11 +5,11 @@
 use super::artifacts::{fsync_dir, BODY_INPUT};
 use super::config::BodySpec;
 use super::record::RunMeta;
+use super::FarmError;
 use super::FarmPaths;
-use crate::commands::templates::Template;
 use crate::dataset::atomic::write_atomic;
 use crate::dataset::layout;
-use crate::CommandError;
+use crate::templates::Template;
 use gf_pattern::draw::Drawing;
 use gf_pattern::sample::{sample_design, sample_name, sample_seed};
 use gf_task::{ArtifactEntry, ArtifactName, StageStats, TaskId};
@@ -39,7 +39,7 @@ pub struct Plan {
 }
 
 impl Plan {
-    pub fn new(meta: RunMeta) -> Result<Self, CommandError> {
+    pub fn new(meta: RunMeta) -> Result<Self, FarmError> {
         let c = &meta.config;
         let templates = c.load_templates()?;
         let mut garments = Vec::new();
@@ -54,7 +54,7 @@ impl Plan {
         let mut names: Vec<&str> = garments.iter().map(|g| g.name.as_str()).collect();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-            return Err(CommandError::input(format!("two samples drew the same name `{}`: change the seed", w[0])));
+            return Err(FarmError::input(format!("two samples drew the same name `{}`: change the seed", w[0])));
         }
         let tasks = garments
             .iter()
@@ -95,32 +95,32 @@ impl Plan {
 
     /// The template copies in the dataset root and the body in the database folder. Idempotent (same bytes
     /// every time), so a resume simply writes them again.
-    pub fn write_fixed_files(&self, paths: &FarmPaths) -> Result<(), CommandError> {
-        std::fs::create_dir_all(&paths.dataset).map_err(|e| CommandError::io(&paths.dataset, e))?;
+    pub fn write_fixed_files(&self, paths: &FarmPaths) -> Result<(), FarmError> {
+        std::fs::create_dir_all(&paths.dataset).map_err(|e| FarmError::io(&paths.dataset, e))?;
         for (t, _) in self.templates.iter().zip(&self.meta.config.templates).filter(|(_, e)| !e.fixed) {
             let dir = &paths.dataset;
             write_atomic(&dir.join(layout::template_spec(&t.name)), t.spec.to_json_string().as_bytes(), true)?;
             let d = Drawing::new(&t.spec, t.svg_scale, true);
             write_atomic(&dir.join(layout::template_svg(&t.name)), d.to_svg().as_bytes(), true)?;
-            let png = d.to_png().ok_or_else(|| CommandError::input(format!("{}: drawing too large", t.origin)))?;
+            let png = d.to_png().ok_or_else(|| FarmError::input(format!("{}: drawing too large", t.origin)))?;
             write_atomic(&dir.join(layout::template_png(&t.name)), &png, true)?;
         }
         if let BodySpec::Obj { path, sha256, .. } = &self.meta.config.body {
             let dest = paths.inputs().join(BODY_INPUT);
             let ok = std::fs::read(&dest).map(|b| super::config::hex(&Sha256::digest(&b)) == *sha256).unwrap_or(false);
             if !ok {
-                let bytes = std::fs::read(path).map_err(|e| CommandError::io(path, e))?;
+                let bytes = std::fs::read(path).map_err(|e| FarmError::io(path, e))?;
                 if super::config::hex(&Sha256::digest(&bytes)) != *sha256 {
-                    return Err(CommandError::input(format!(
+                    return Err(FarmError::input(format!(
                         "{}: the body changed since the run started (its copy in the database is missing)",
                         path.display()
                     )));
                 }
-                std::fs::create_dir_all(paths.inputs()).map_err(|e| CommandError::io(paths.inputs(), e))?;
+                std::fs::create_dir_all(paths.inputs()).map_err(|e| FarmError::io(paths.inputs(), e))?;
                 write_atomic(&dest, &bytes, true)?;
             }
         }
-        fsync_dir(&paths.dataset).map_err(|e| CommandError::io(&paths.dataset, e))?;
+        fsync_dir(&paths.dataset).map_err(|e| FarmError::io(&paths.dataset, e))?;
         Ok(())
     }
 
@@ -149,7 +149,7 @@ impl Plan {
         // (and draped) is graded to it.
         let body = self.body_sampler.as_ref().map(|s| s.sample(garment.seed));
         let (spec, spec_text) = match (&body, &c.body) {
-            (Some(m), BodySpec::Sample { grade: true, .. }) => crate::commands::grade::graded(&spec, m),
+            (Some(m), BodySpec::Sample { grade: true, .. }) => crate::grade::graded(&spec, m),
             _ => {
                 let text = spec.to_json_string();
                 (spec, text)

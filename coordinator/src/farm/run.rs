@@ -8,8 +8,8 @@ use super::server::{self, ServeOptions};
 use super::status::{snapshot, TaskList};
 use super::store::SharedStore;
 use super::store_sled::SledStore;
+use super::FarmError;
 use super::FarmPaths;
-use crate::CommandError;
 use gf_proto::auth::TokenSet;
 use gf_task::Stage;
 use gf_worker::{ClientOptions, Registry, Shutdown, WorkerOptions};
@@ -20,36 +20,36 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Open (or create) the sled store of a run. A run whose coordinator is alive is refused (sled's lock).
-pub fn open_store(paths: &FarmPaths) -> Result<SharedStore, CommandError> {
-    std::fs::create_dir_all(&paths.db).map_err(|e| CommandError::io(&paths.db, e))?;
+pub fn open_store(paths: &FarmPaths) -> Result<SharedStore, FarmError> {
+    std::fs::create_dir_all(&paths.db).map_err(|e| FarmError::io(&paths.db, e))?;
     let s = SledStore::open(&paths.store())
-        .map_err(|e| CommandError::Other(anyhow::anyhow!("{e} (is a coordinator of this run still running?)")))?;
+        .map_err(|e| FarmError::other(format!("{e} (is a coordinator of this run still running?)")))?;
     Ok(Arc::new(s))
 }
 
 /// Whether the store already holds a run.
-pub fn has_run(store: &SharedStore) -> Result<bool, CommandError> {
-    store.get(super::record::META_KEY).map(|m| m.is_some()).map_err(|e| CommandError::Other(anyhow::anyhow!("{e}")))
+pub fn has_run(store: &SharedStore) -> Result<bool, FarmError> {
+    store.get(super::record::META_KEY).map(|m| m.is_some()).map_err(FarmError::other)
 }
 
 /// Refuse to start a new run in a folder that holds something: a farm never overwrites data.
-pub fn check_fresh_output(dataset: &Path) -> Result<(), CommandError> {
+pub fn check_fresh_output(dataset: &Path) -> Result<(), FarmError> {
     match std::fs::read_dir(dataset).map(|mut rd| rd.next().is_some()) {
-        Ok(true) => Err(CommandError::input(format!(
+        Ok(true) => Err(FarmError::input(format!(
             "{}: output folder exists, is not empty and holds no run of ours to resume",
             dataset.display()
         ))),
         Ok(false) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(CommandError::io(dataset, e)),
+        Err(e) => Err(FarmError::io(dataset, e)),
     }
 }
 
 /// Open the run at `paths`: resume the stored one, or create one from `config` (the demo config of the
 /// stages in `leased` when none is given).
-pub fn open_farm(paths: &FarmPaths, config: Option<RunConfig>, leased: &[Stage]) -> Result<Arc<Farm>, CommandError> {
+pub fn open_farm(paths: &FarmPaths, config: Option<RunConfig>, leased: &[Stage]) -> Result<Arc<Farm>, FarmError> {
     if paths.dataset.file_name().is_none() {
-        return Err(CommandError::input(format!("{}: give the dataset folder by name", paths.dataset.display())));
+        return Err(FarmError::input(format!("{}: give the dataset folder by name", paths.dataset.display())));
     }
     let store = open_store(paths)?;
     let config = if has_run(&store)? {
@@ -152,7 +152,7 @@ pub fn run_local(
     dataset: &Path,
     opts: &RunOptions,
     registry: Registry,
-) -> Result<RunReport, CommandError> {
+) -> Result<RunReport, FarmError> {
     let start = Instant::now();
     let leased = registry.stages();
     if let Some(c) = &config {
@@ -169,12 +169,12 @@ pub fn run_opened(
     start: Instant,
     opts: &RunOptions,
     registry: Registry,
-) -> Result<RunReport, CommandError> {
+) -> Result<RunReport, FarmError> {
     check_executors(farm.config(), &registry.stages())?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
-        .map_err(|e| CommandError::Other(anyhow::anyhow!("tokio runtime: {e}")))?;
+        .map_err(|e| FarmError::other(format!("tokio runtime: {e}")))?;
     let jobs =
         if opts.jobs == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.jobs };
     // `--threads` (the rayon pool this command runs on) holds for the executors too.
@@ -184,9 +184,9 @@ pub fn run_opened(
     r?;
     let s = snapshot(&farm, TaskList::None);
     let props_file = farm.paths.dataset.join(crate::dataset::layout::PROPERTIES_FILE);
-    let props = std::fs::read_to_string(&props_file).map_err(|e| CommandError::io(&props_file, e))?;
-    let props: serde_json::Value = serde_json::from_str(&props)
-        .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", props_file.display())))?;
+    let props = std::fs::read_to_string(&props_file).map_err(|e| FarmError::io(&props_file, e))?;
+    let props: serde_json::Value =
+        serde_json::from_str(&props).map_err(|e| FarmError::other(format!("{}: {e}", props_file.display())))?;
     let (clean, fails) = failure_summary(&props);
     Ok(RunReport {
         garments: s.garments,
@@ -199,9 +199,9 @@ pub fn run_opened(
     })
 }
 
-fn check_executors(c: &RunConfig, leased: &[Stage]) -> Result<(), CommandError> {
+fn check_executors(c: &RunConfig, leased: &[Stage]) -> Result<(), FarmError> {
     match c.stages.iter().find(|s| s.is_leased() && !leased.contains(s)) {
-        Some(s) => Err(CommandError::input(format!(
+        Some(s) => Err(FarmError::input(format!(
             "stage `{s}` has no executor in this build; run it on a farm whose workers have it (garmentfarm \
              coordinator + garmentfarm worker), or leave it out of `stages`"
         ))),
@@ -215,13 +215,13 @@ async fn drive(
     threads: usize,
     opts: &RunOptions,
     registry: Registry,
-) -> Result<(), CommandError> {
+) -> Result<(), FarmError> {
     let token = random_token();
-    let tokens = TokenSet::new(Some(token.clone())).map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
+    let tokens = TokenSet::new(Some(token.clone())).map_err(FarmError::other)?;
     let listen = "127.0.0.1:0".parse().expect("loopback address");
     let mut serve = ServeOptions::new(listen, tokens);
     serve.metrics_listen = opts.metrics_listen;
-    let coord = server::start(farm.clone(), serve).await.map_err(|e| CommandError::Other(anyhow::anyhow!(e)))?;
+    let coord = server::start(farm.clone(), serve).await.map_err(FarmError::other)?;
     let leased: Vec<Stage> = farm.config().stages.iter().copied().filter(|s| s.is_leased()).collect();
     let shutdown = Shutdown::default();
     let worker = if leased.is_empty() {
@@ -275,14 +275,12 @@ async fn drive(
     };
     coord.stop().await;
     if interrupted {
-        return Err(CommandError::Other(anyhow::anyhow!(
-            "interrupted; run the same command again to resume where it stopped"
-        )));
+        return Err(FarmError::other(format!("interrupted; run the same command again to resume where it stopped")));
     }
     match worker_result {
-        Some(Ok(Err(e))) if !farm.is_complete() => Err(CommandError::Other(anyhow::anyhow!("local worker: {e}"))),
-        Some(Err(e)) if !farm.is_complete() => Err(CommandError::Other(anyhow::anyhow!("local worker: {e}"))),
-        _ if !farm.is_finished() => Err(CommandError::Other(anyhow::anyhow!("the run stopped before it was complete"))),
+        Some(Ok(Err(e))) if !farm.is_complete() => Err(FarmError::other(format!("local worker: {e}"))),
+        Some(Err(e)) if !farm.is_complete() => Err(FarmError::other(format!("local worker: {e}"))),
+        _ if !farm.is_finished() => Err(FarmError::other("the run stopped before it was complete")),
         _ => {
             tracing::debug!(dataset = %farm.paths.dataset.display(), "dataset complete");
             Ok(())

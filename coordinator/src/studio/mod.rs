@@ -3,13 +3,12 @@
 //! Pages (one HTML file, hash routes): templates (sliders per parameter, the pattern SVG redrawn by the server
 //! on every change, constraints and self-intersection shown, drape with live progress and a WebGL view),
 //! datasets (a paged, filtered grid over an in-memory index, a page per garment, the farm's live progress).
-//! The server only calls library code: `commands::apply` and `commands::templates` for patterns,
+//! The server only calls library code: `commands::apply` and `templates` for patterns,
 //! `gf_pattern::draw` for SVG, `commands::drape` for drapes, `dataset::index` for datasets.
 //!
 //! Security (`security.rs`): loopback by default, a token for anything else, files only from inside the given
 //! folders, size-limited request bodies; the server writes only into its own scratch folder.
 
-pub mod bench;
 pub mod client;
 mod dataset_api;
 mod drape_api;
@@ -71,6 +70,12 @@ impl ApiError {
 
     pub fn not_found(msg: impl Into<String>) -> Self {
         Self(StatusCode::NOT_FOUND, msg.into())
+    }
+}
+
+impl From<crate::templates::TemplateError> for ApiError {
+    fn from(e: crate::templates::TemplateError) -> Self {
+        Self(StatusCode::UNPROCESSABLE_ENTITY, e.0)
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::{resolve_inside, ApiError, ApiResult, Studio};
 use crate::commands::apply;
-use crate::commands::templates::{self, Template};
+use crate::templates::{self, Template};
 use crate::CommandError;
 use axum::extract::{Query, State};
 use axum::http::header;

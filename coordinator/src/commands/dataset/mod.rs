@@ -9,7 +9,6 @@ pub mod split;
 pub mod stats;
 pub mod stats_report;
 pub mod validate;
-pub mod validate_bench;
 pub mod validate_deep;
 
 use crate::cli::DatasetCommand;

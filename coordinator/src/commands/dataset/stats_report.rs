@@ -182,5 +182,5 @@ pub fn bars_png(path: &Path, heights: &[f64], w: u32, h: u32) -> Result<(), Comm
     }
     let img = gf_render::RgbImage { width: w, height: h, pixels: buf };
     let bytes = img.to_png().map_err(|e| plot_err(e.to_string()))?;
-    crate::dataset::atomic::write_atomic(path, &bytes, false)
+    Ok(crate::dataset::atomic::write_atomic(path, &bytes, false)?)
 }

@@ -2,10 +2,10 @@
 //! random values, over a kept-alive loopback connection, as the page sends it; target < 50 ms), then the
 //! dataset grid's page loads on a generated tree of `--count` datapoint folders.
 
-use super::client::Client;
-use super::{start, StudioOptions};
 use crate::cli::BenchStudioArgs;
 use crate::dataset::layout::PROPERTIES_FILE;
+use crate::studio::client::{self, Client};
+use crate::studio::{start, StudioOptions};
 use crate::CommandError;
 use serde_json::json;
 use std::path::Path;
@@ -25,7 +25,7 @@ pub fn percentiles(ms: &mut [f64]) -> (f64, f64, f64) {
     (at(0.5), at(0.95), ms[ms.len() - 1])
 }
 
-fn timed(c: &mut Client, method: &str, path: &str, body: &[u8]) -> Result<(f64, super::client::Reply), CommandError> {
+fn timed(c: &mut Client, method: &str, path: &str, body: &[u8]) -> Result<(f64, client::Reply), CommandError> {
     let t = Instant::now();
     let r = c.request(method, path, &[("content-type", "application/json")], body).map_err(other)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;

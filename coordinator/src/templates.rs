@@ -1,10 +1,21 @@
 //! Where templates come from: files named on the command line, or the built-in set embedded at build time.
 
-use crate::CommandError;
 use gf_pattern::{load_spec_str, Spec};
 use std::path::{Path, PathBuf};
 
 include!(concat!(env!("OUT_DIR"), "/builtin_templates.rs"));
+
+/// A template that cannot be used: the message names its file (or `built-in template X`) and the JSON path.
+/// Always the input's fault (exit code 2 in the command line).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct TemplateError(pub String);
+
+impl TemplateError {
+    fn new(msg: impl Into<String>) -> Self {
+        Self(msg.into())
+    }
+}
 
 /// A template ready to sample from: normalised, at its default values.
 #[derive(Debug, Clone)]
@@ -28,27 +39,27 @@ pub fn from_spec(
     origin: String,
     mut spec: Spec,
     restore: bool,
-) -> Result<Template, CommandError> {
+) -> Result<Template, TemplateError> {
     if restore {
-        spec.restore_template(true).map_err(|e| CommandError::input(format!("{origin}: {e}")))?;
+        spec.restore_template(true).map_err(|e| TemplateError::new(format!("{origin}: {e}")))?;
     }
     let svg_scale = gf_pattern::draw::svg_scale(&spec);
     Ok(Template { name, file_name, origin, spec, svg_scale })
 }
 
 /// Parse `text` (errors name `origin` and the JSON path).
-pub fn parse(origin: &str, text: &str) -> Result<Spec, CommandError> {
-    load_spec_str(text).map(|(spec, _)| spec).map_err(|e| CommandError::input(format!("{origin}: {e}")))
+pub fn parse(origin: &str, text: &str) -> Result<Spec, TemplateError> {
+    load_spec_str(text).map(|(spec, _)| spec).map_err(|e| TemplateError::new(format!("{origin}: {e}")))
 }
 
-fn from_text(name: String, file_name: String, origin: String, text: &str) -> Result<Template, CommandError> {
+fn from_text(name: String, file_name: String, origin: String, text: &str) -> Result<Template, TemplateError> {
     let spec = parse(&origin, text)?;
     from_spec(name, file_name, origin, spec, true)
 }
 
 /// Load a template file (errors name the file and the JSON path; exit code 2).
-pub fn load_file(path: &Path) -> Result<Template, CommandError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+pub fn load_file(path: &Path) -> Result<Template, TemplateError> {
+    let text = std::fs::read_to_string(path).map_err(|e| TemplateError::new(format!("{}: {e}", path.display())))?;
     let origin = path.display().to_string();
     let spec = parse(&origin, &text)?;
     let name = gf_pattern::spec_name(path, &spec);
@@ -57,7 +68,7 @@ pub fn load_file(path: &Path) -> Result<Template, CommandError> {
 }
 
 /// All built-in templates, in file-name order.
-pub fn builtin() -> Result<Vec<Template>, CommandError> {
+pub fn builtin() -> Result<Vec<Template>, TemplateError> {
     BUILTIN_TEMPLATES
         .iter()
         .map(|(file, text)| {
@@ -69,21 +80,18 @@ pub fn builtin() -> Result<Vec<Template>, CommandError> {
 
 /// The named files, or the built-in set when none is named. Duplicate template names are an error (sample
 /// names would collide).
-pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Template>, CommandError> {
+pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Template>, TemplateError> {
     let ts = if paths.is_empty() {
         builtin()?
     } else {
         paths.iter().map(|p| load_file(p)).collect::<Result<Vec<_>, _>>()?
     };
     if ts.is_empty() {
-        return Err(CommandError::input("no templates given and none built in"));
+        return Err(TemplateError::new("no templates given and none built in"));
     }
     for (i, t) in ts.iter().enumerate() {
         if let Some(o) = ts[..i].iter().find(|o| o.name == t.name) {
-            return Err(CommandError::input(format!(
-                "{} and {}: two templates named `{}`",
-                o.origin, t.origin, t.name
-            )));
+            return Err(TemplateError::new(format!("{} and {}: two templates named `{}`", o.origin, t.origin, t.name)));
         }
     }
     Ok(ts)

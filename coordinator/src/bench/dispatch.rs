@@ -2,14 +2,15 @@
 //! loopback, bearer token, durable group commit to sled), with N concurrent clients. It reports; it never
 //! asserts a speed.
 
-use super::config::RunConfig;
-use super::core::Farm;
-use super::plan::Plan;
-use super::server::{self, ServeOptions};
-use super::store::{Engine, SharedStore};
-use super::store_mem::MemStore;
-use super::store_sled::SledStore;
-use super::FarmPaths;
+use crate::cli_farm::{BenchDispatchArgs, EngineArg};
+use crate::farm::config::RunConfig;
+use crate::farm::core::Farm;
+use crate::farm::plan::Plan;
+use crate::farm::server::{self, ServeOptions};
+use crate::farm::store::{Engine, SharedStore};
+use crate::farm::store_mem::MemStore;
+use crate::farm::store_sled::SledStore;
+use crate::farm::FarmPaths;
 use crate::CommandError;
 use gf_proto::auth::TokenSet;
 use gf_proto::pb;
@@ -51,7 +52,8 @@ fn other(e: impl std::fmt::Display) -> CommandError {
 
 /// Run the dispatch benchmark in a scratch folder (removed afterwards).
 pub fn dispatch(opts: &DispatchOptions) -> Result<DispatchReport, CommandError> {
-    let dir = std::env::temp_dir().join(format!("gf-bench-{}-{}", std::process::id(), super::run::random_token()));
+    let dir =
+        std::env::temp_dir().join(format!("gf-bench-{}-{}", std::process::id(), crate::farm::run::random_token()));
     let paths = FarmPaths::new(&dir.join("dataset"), Some(&dir.join("db")));
     std::fs::create_dir_all(&paths.db).map_err(|e| CommandError::io(&paths.db, e))?;
     let r = dispatch_in(opts, &paths);
@@ -76,7 +78,7 @@ fn dispatch_in(opts: &DispatchOptions, paths: &FarmPaths) -> Result<DispatchRepo
     let farm = Farm::open_plan(store, paths.clone(), plan)?;
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(other)?;
     let r = rt.block_on(async {
-        let token = super::run::random_token();
+        let token = crate::farm::run::random_token();
         let mut o =
             ServeOptions::new("127.0.0.1:0".parse().expect("addr"), TokenSet::new(Some(token.clone())).map_err(other)?);
         o.write_files = false;
@@ -119,10 +121,7 @@ fn dispatch_in(opts: &DispatchOptions, paths: &FarmPaths) -> Result<DispatchRepo
 }
 
 fn first_builtin() -> String {
-    crate::commands::templates::BUILTIN_TEMPLATES
-        .first()
-        .map(|(f, _)| f.trim_end_matches(".json").to_owned())
-        .unwrap_or_default()
+    crate::templates::BUILTIN_TEMPLATES.first().map(|(f, _)| f.trim_end_matches(".json").to_owned()).unwrap_or_default()
 }
 
 type Latencies = (Vec<f64>, Vec<f64>, Vec<f64>);
@@ -159,4 +158,19 @@ async fn client_loop(c: usize, opts: ClientOptions) -> Result<Latencies, Command
         complete.push((t2 - t1).as_secs_f64() * 1e3);
         pair.push((t2 - t0).as_secs_f64() * 1e3);
     }
+}
+
+/// `garmentfarm bench dispatch`: run [`dispatch`] and print its figures.
+pub fn run(args: &BenchDispatchArgs) -> Result<(), CommandError> {
+    let engine = match args.engine {
+        EngineArg::Sled => Engine::Sled,
+        EngineArg::Memory => Engine::Memory,
+    };
+    let r = dispatch(&DispatchOptions { clients: args.clients, tasks: args.tasks, engine })?;
+    println!(
+        "dispatch ({:?} store, durable group commit): {} clients, {} lease+complete in {:.2} s = {:.0}/s; \
+         pair latency p50 {:.2} ms, p99 {:.2} ms (lease p50 {:.2} ms, complete p50 {:.2} ms)",
+        engine, r.clients, r.pairs, r.seconds, r.per_second, r.p50_ms, r.p99_ms, r.lease_p50_ms, r.complete_p50_ms
+    );
+    Ok(())
 }

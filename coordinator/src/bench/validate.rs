@@ -4,7 +4,7 @@
 //! and the median is reported. The files are read from the page cache after the first run: the figure is
 //! the checking, not the disk.
 
-use super::validate::{validate, ValidateOptions};
+use crate::commands::dataset::validate::{validate, ValidateOptions};
 use crate::dataset::index::DatasetIndex;
 use crate::dataset::layout::PROPERTIES_FILE;
 use crate::CommandError;
@@ -70,7 +70,7 @@ fn replicate(src: &DatasetIndex, count: usize, out: &Path) -> Result<(), Command
     let mut props = rename(&src.props, &copies);
     props["size"] = json!(count);
     let text = crate::dataset::properties::to_text(&props);
-    crate::dataset::atomic::write_atomic(&out.join(PROPERTIES_FILE), text.as_bytes(), false)
+    Ok(crate::dataset::atomic::write_atomic(&out.join(PROPERTIES_FILE), text.as_bytes(), false)?)
 }
 
 /// Run the benchmark and print its figures.

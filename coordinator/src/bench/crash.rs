@@ -5,13 +5,13 @@
 //! the final store (no acknowledged result lost, no task with two accepted attempts), and that every task
 //! finished. The processes are this executable, so a build with more executors stresses more stages.
 
-use super::config::RunConfig;
-use super::core::Farm;
-use super::dataset_props::without_timings;
-use super::record::TaskState;
-use super::FarmPaths;
 use crate::cli_farm::BenchCrashArgs;
 use crate::dataset::layout::PROPERTIES_FILE;
+use crate::farm::config::RunConfig;
+use crate::farm::core::Farm;
+use crate::farm::dataset_props::without_timings;
+use crate::farm::record::TaskState;
+use crate::farm::FarmPaths;
 use crate::CommandError;
 use rand::Rng;
 use serde_json::{json, Value};
@@ -111,7 +111,7 @@ pub fn acknowledged(logs: &[PathBuf]) -> Vec<(String, u32)> {
 /// Check a finished run's store against the acknowledged completions: every acknowledged attempt is the
 /// accepted one, and every task is finished. Returns the number of tasks.
 pub fn check_store(paths: &FarmPaths, acked: &[(String, u32)]) -> Result<usize, CommandError> {
-    let store = super::run::open_store(paths)?;
+    let store = crate::farm::run::open_store(paths)?;
     let farm = Farm::inspect(store, paths.clone())?;
     let result = farm.with_state(|st| {
         let mut accepted = BTreeMap::new();
@@ -176,7 +176,7 @@ pub fn stress(args: &BenchCrashArgs) -> Result<CrashReport, CommandError> {
         None => std::env::temp_dir().join(format!(
             "garmentfarm-crash-{}-{}",
             std::process::id(),
-            super::run::random_token()
+            crate::farm::run::random_token()
         )),
     };
     std::fs::create_dir_all(&dir).map_err(|e| CommandError::io(&dir, e))?;
@@ -222,7 +222,7 @@ fn stress_in(args: &BenchCrashArgs, dir: &Path, children: &mut Vec<Child>) -> Re
     // 2. The crashed run.
     let data = dir.join("crashed").join("ds");
     let token = dir.join("token");
-    std::fs::write(&token, super::run::random_token()).map_err(|e| CommandError::io(&token, e))?;
+    std::fs::write(&token, crate::farm::run::random_token()).map_err(|e| CommandError::io(&token, e))?;
     let addr_file = dir.join("addr");
     let coordinator = |listen: &str, exit_when_done: bool| -> Result<Child, CommandError> {
         let mut c = Command::new(&exe);
@@ -322,4 +322,11 @@ fn stress_in(args: &BenchCrashArgs, dir: &Path, children: &mut Vec<Child>) -> Re
         seconds: start.elapsed().as_secs_f64(),
         dir: dir.to_owned(),
     })
+}
+
+/// `garmentfarm bench crash`: run the [`stress`] and print its report.
+pub fn run(args: &BenchCrashArgs) -> Result<(), CommandError> {
+    let r = stress(args)?;
+    println!("{}", r.text());
+    Ok(())
 }

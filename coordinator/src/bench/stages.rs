@@ -2,11 +2,11 @@
 //! renders, in memory (files are a few milliseconds more), on synthetic skirts of 10k and 40k faces around
 //! the body and on any draped garments given, with 1 and 2 threads. Never asserted in tests.
 
-use super::body::{self, Body};
-use super::garment_obj::read_obj;
-use super::render::{frame, render_views, scene};
-use super::scan::garment_name;
 use crate::cli::BenchStageArgs;
+use crate::commands::body::{self, Body};
+use crate::commands::garment_obj::read_obj;
+use crate::commands::render::{frame, render_views, scene};
+use crate::commands::scan::garment_name;
 use crate::CommandError;
 use gf_geom::math::Vec3;
 use gf_geom::TriMesh;
