@@ -474,7 +474,7 @@ pub struct RenderArgs {
     pub size: u32,
     /// Garment colour: `R,G,B` in 0..1 (linear, as the 2021 `garment_color`) or `#RRGGBB` (sRGB); default
     /// 0.8,0.2,0.2.
-    #[arg(long, visible_alias = "garment-colour", value_parser = crate::commands::render::parse_colour)]
+    #[arg(long, visible_alias = "garment-colour", value_parser = gf_render::parse_colour)]
     pub garment_color: Option<gf_render::Rgb>,
     /// Samples per pixel along each axis (anti-aliasing).
     #[arg(long, default_value_t = gf_render::DEFAULT_SUPERSAMPLE)]

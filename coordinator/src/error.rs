@@ -80,3 +80,13 @@ impl From<gf_render::SettingsError> for CommandError {
         Self::Input(e.0)
     }
 }
+
+impl From<gf_worker::stages::StageError> for CommandError {
+    fn from(e: gf_worker::stages::StageError) -> Self {
+        match e {
+            gf_worker::stages::StageError::Input(m) => Self::Input(m),
+            gf_worker::stages::StageError::Io { path, source } => Self::Io { path, source },
+            gf_worker::stages::StageError::Other(m) => Self::Other(anyhow::anyhow!(m)),
+        }
+    }
+}

@@ -8,7 +8,6 @@ pub mod bench;
 pub mod cli;
 pub mod cli_farm;
 pub mod commands;
-pub mod dataset;
 pub mod error;
 pub mod farm;
 pub mod grade;
@@ -17,6 +16,8 @@ pub mod templates;
 pub mod terminal;
 
 pub use error::CommandError;
+/// The dataset folder (2021 layout): the `gf-dataset` crate, under the name the commands use.
+pub use gf_dataset as dataset;
 
 use clap::Parser;
 use cli::{BenchCommand, Cli, Command, LogFormat};
@@ -38,7 +39,7 @@ where
         }
     };
     init_logging(cli.log_format);
-    crate::commands::stage_executors::register();
+    gf_worker::register_stage_executors();
     match run(cli) {
         Ok(()) => 0,
         Err(e) => {

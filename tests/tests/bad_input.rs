@@ -153,10 +153,10 @@ fn sample_never_overwrites_a_folder_with_data() {
 fn drape_error(spec: &Value, dir: &Path) -> String {
     let file = dir.join("spec.json");
     std::fs::write(&file, spec.to_string()).unwrap();
-    let body = garmentfarm::commands::body::load(None).unwrap();
+    let body = gf_worker::stages::body::load(None).unwrap();
     let cfg = gf_sim::config::SimConfig::default();
     let out = dir.join("out");
-    let e = garmentfarm::commands::drape::drape_file(&file, &body, &cfg, &[], None, &out).unwrap_err().to_string();
+    let e = gf_worker::stages::drape::drape_file(&file, &body, &cfg, &[], None, &out).unwrap_err().to_string();
     assert!(!out.join("spec_sim.obj").exists(), "no mesh is written");
     e
 }
@@ -184,8 +184,8 @@ fn a_spec_in_the_wrong_units_is_refused_before_meshing_naming_the_panel() {
     let tee = gf_tests::read_json(&reference().join("templates/tee.json"));
     let file = dir.path().join("tee.json");
     std::fs::write(&file, tee.to_string()).unwrap();
-    let body = garmentfarm::commands::body::load(None).unwrap();
-    let e = garmentfarm::commands::drape::drape_file(&file, &body, &tight, &[], None, &dir.path().join("t"))
+    let body = gf_worker::stages::body::load(None).unwrap();
+    let e = gf_worker::stages::drape::drape_file(&file, &body, &tight, &[], None, &dir.path().join("t"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("budget of 500") && e.contains("panel `"), "{e}");

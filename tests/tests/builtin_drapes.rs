@@ -296,7 +296,7 @@ fn body_from_a_bad_record_is_refused_naming_the_file_and_field() {
     cases.push((missing, "missing field `hips`"));
     for (v, want) in cases {
         let p = record(v);
-        let err = garmentfarm::commands::body::from_record(&p).unwrap_err().to_string();
+        let err = gf_worker::stages::body::from_record(&p).unwrap_err().to_string();
         assert!(err.contains(&p.display().to_string()) && err.contains(want), "{err}");
         assert_eq!(garmentfarm(&["body", "--from", p.to_str().unwrap(), "-o", out.to_str().unwrap()]), 2);
         assert!(!out.exists(), "nothing is written for a bad record");

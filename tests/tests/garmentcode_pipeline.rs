@@ -30,9 +30,9 @@ fn drape_takes_garmentcode_bodies_and_never_silently_our_own() {
     let (s, sim_s, out) = (spec.to_str().unwrap(), sim.to_str().unwrap(), dir.path().join("out"));
     let o = out.to_str().unwrap();
     assert_ne!(garmentfarm(&["drape", s, "--sim", sim_s, "-o", o]), 0);
-    let own = garmentfarm::commands::body::load(None).unwrap();
+    let own = gf_worker::stages::body::load(None).unwrap();
     let cfg = gf_sim::config::SimConfig::default();
-    let err = garmentfarm::commands::drape::drape_file(&spec, &own, &cfg, &[], None, &out).unwrap_err().to_string();
+    let err = gf_worker::stages::drape::drape_file(&spec, &own, &cfg, &[], None, &out).unwrap_err().to_string();
     assert!(err.contains("GarmentCode") && err.contains("--body") && err.contains("gc_003"), "{err}");
     assert!(!out.exists(), "nothing is written for a refused drape");
     assert_eq!(garmentfarm(&["drape", s, "--body", mean_all().to_str().unwrap(), "--sim", sim_s, "-o", o]), 0);
@@ -130,7 +130,7 @@ fn garmentcode_specs_with_our_body_or_bad_entries_are_refused_before_anything_ru
 /// Our own body stands in a T-pose: its arms are level with the shoulders and nothing below them is an arm.
 #[test]
 fn arms_apart_from_the_torso_are_found_on_an_a_pose_body_only() {
-    let body = garmentfarm::commands::body::load(Some(&mean_all())).unwrap();
+    let body = gf_worker::stages::body::load(Some(&mean_all())).unwrap();
     let arm = gf_sim::body_collider::arm_vertices(&body.positions, &body.triangles);
     let n = arm.len() as f64;
     let count = arm.iter().filter(|a| **a).count() as f64;
@@ -172,7 +172,7 @@ fn arms_apart_from_the_torso_are_found_on_an_a_pose_body_only() {
     for s in sides {
         assert!((0.04..0.15).contains(&(s / n)), "arm fractions {:?} of {n}", sides.map(|s| s / n));
     }
-    let ours = garmentfarm::commands::body::load(None).unwrap();
+    let ours = gf_worker::stages::body::load(None).unwrap();
     let arm = gf_sim::body_collider::arm_vertices(&ours.positions, &ours.triangles);
     let (lo, hi) = ours.positions.iter().fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.y), h.max(p.y)));
     let below_shoulders = arm.iter().zip(&ours.positions).filter(|(a, p)| **a && p.y < lo + 0.7 * (hi - lo)).count();

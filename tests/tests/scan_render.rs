@@ -1,10 +1,12 @@
 //! The `scan` and `render` commands end to end: output names and contents, labels carried with their
 //! vertices, the same bytes for any thread count, and bad input (exit code 2, nothing written).
 
-use garmentfarm::commands::body::Body;
-use garmentfarm::commands::render::{render_files, RenderSettings};
-use garmentfarm::commands::scan::{scan_files, ScanSettings};
+use gf_render::RenderSettings;
+use gf_scan::ScanSettings;
 use gf_tests::garmentfarm;
+use gf_worker::stages::body::Body;
+use gf_worker::stages::render::render_files;
+use gf_worker::stages::scan::scan_files;
 use std::collections::HashMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -200,7 +202,7 @@ fn render_writes_front_and_back_pictures() {
 #[test]
 fn library_entry_points_return_summaries() {
     let c = Case::new();
-    let body = garmentfarm::commands::body::load(Some(&c.body)).unwrap();
+    let body = gf_worker::stages::body::load(Some(&c.body)).unwrap();
     let s = scan_files(
         &c.mesh,
         &c.seg,
@@ -221,7 +223,7 @@ fn library_entry_points_return_summaries() {
     // A body far away hides nothing: the garment alone hides the inside of its fold.
     let far = c.root.join("far.obj");
     std::fs::write(&far, "v 500 0 0\nv 510 0 0\nv 500 10 0\nv 500 0 10\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n").unwrap();
-    let far_body: Body = garmentfarm::commands::body::load(Some(&far)).unwrap();
+    let far_body: Body = gf_worker::stages::body::load(Some(&far)).unwrap();
     let s = scan_files(
         &c.mesh,
         &c.seg,
@@ -307,11 +309,11 @@ fn stage_settings_come_from_json() {
 #[test]
 fn errors_name_the_file() {
     let c = Case::new();
-    let body = garmentfarm::commands::body::load(Some(&c.body)).unwrap();
+    let body = gf_worker::stages::body::load(Some(&c.body)).unwrap();
     let short = c.root.join("short.txt");
     std::fs::write(&short, "a\nb\n").unwrap();
     let e = scan_files(&c.mesh, &short, &body, &ScanSettings::default(), &c.root.join("x")).unwrap_err();
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, gf_worker::stages::StageError::Input(_)), "{e}");
     assert_eq!(e.to_string(), format!("{}: 2 labels for the 507 vertices of {}", short.display(), c.mesh.display()));
     let nan = c.root.join("nan_sim.obj");
     std::fs::write(&nan, "v 0 0 0\nv 0 0 0\nv 1 0 inf\nf 1 2 3\n").unwrap();
@@ -328,14 +330,14 @@ fn errors_name_the_file() {
     let missing = c.root.join("missing_sim.obj");
     let e = scan_files(&missing, &short, &body, &ScanSettings::default(), &c.root.join("x")).unwrap_err();
     assert!(e.to_string().starts_with(&format!("{}: ", missing.display())), "{e}");
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, gf_worker::stages::StageError::Input(_)), "{e}");
     assert!(!c.root.join("x").exists());
 }
 
 #[test]
 fn a_scan_or_render_past_its_wall_time_budget_writes_nothing_and_says_so() {
     let c = Case::new();
-    let body = garmentfarm::commands::body::load(Some(&c.body)).unwrap();
+    let body = gf_worker::stages::body::load(Some(&c.body)).unwrap();
     let out = c.root.join("late");
     let tiny = 1e-9;
     let s =

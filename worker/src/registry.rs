@@ -1,5 +1,6 @@
 //! Which stage runs which library code: the registry of stage executors, filled at start-up by the
-//! program that embeds the worker (the `garmentfarm` binary registers drape, scan and render).
+//! program that embeds the worker (the `garmentfarm` binary calls [`crate::register_stage_executors`] for
+//! the real drape, scan and render ones).
 
 use gf_task::{Stage, StageExecutor};
 use std::collections::BTreeMap;
@@ -44,9 +45,9 @@ pub fn register_global(stage: Stage, executor: Arc<dyn StageExecutor>) {
     EXTRA.lock().unwrap_or_else(|e| e.into_inner()).push((stage, executor));
 }
 
-/// The executors registered with [`register_global`]. The stage code lives above this crate (it needs the
-/// command layer), so the `garmentfarm` binary registers its drape, scan and render executors at start-up
-/// (`garmentfarm::commands::stage_executors`), after any an embedding program (the test binary) registered.
+/// The executors registered with [`register_global`]. The `garmentfarm` binary registers the real drape,
+/// scan and render executors at start-up ([`crate::register_stage_executors`]), after any an embedding
+/// program (the test binary) registered.
 pub fn executors() -> Registry {
     let mut r = Registry::new();
     for (stage, e) in EXTRA.lock().unwrap_or_else(|e| e.into_inner()).iter() {

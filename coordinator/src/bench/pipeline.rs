@@ -252,16 +252,16 @@ pub fn mesh(args: &BenchTemplatesArgs) -> Result<(), CommandError> {
 }
 
 /// The body a drape bench uses: the given one, else the reference SMPL body if present, else ours.
-fn bench_body(given: Option<&PathBuf>) -> Result<crate::commands::body::Body, CommandError> {
+fn bench_body(given: Option<&PathBuf>) -> Result<gf_worker::stages::body::Body, CommandError> {
     let reference_body = PathBuf::from("../shared/reference/bodies/f_smpl_template.obj");
     let body_path = given.cloned().or_else(|| reference_body.is_file().then_some(reference_body));
-    let body = crate::commands::body::load(body_path.as_deref())?;
+    let body = gf_worker::stages::body::load(body_path.as_deref())?;
     println!("body: {}", body.name);
     Ok(body)
 }
 
 /// Failure reasons of a drape, or "ok".
-fn outcome(s: &crate::commands::drape::DrapeSummary) -> String {
+fn outcome(s: &gf_worker::stages::drape::DrapeSummary) -> String {
     if s.failures.is_empty() {
         "ok".to_owned()
     } else {
@@ -287,7 +287,7 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
             for &threads in &args.threads {
                 let cfg = gf_sim::config::SimConfig { resolution_cm: res, ..Default::default() };
                 let s = pool(threads)?
-                    .install(|| crate::commands::drape::drape_file(&spec_path, &body, &cfg, &[], None, &scratch))?;
+                    .install(|| gf_worker::stages::drape::drape_file(&spec_path, &body, &cfg, &[], None, &scratch))?;
                 let outcome = outcome(&s);
                 let steps = s.steps + s.sewing_steps;
                 println!(
@@ -321,7 +321,7 @@ pub fn drape(args: &BenchDrapeArgs) -> Result<(), CommandError> {
 pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
     let ts = templates_or_default(&args.templates)?;
     // (label, sex, body); the population bodies are drawn from fixed seeds, women and men alternately.
-    let mut bodies: Vec<(String, &'static str, crate::commands::body::Body)> = Vec::new();
+    let mut bodies: Vec<(String, &'static str, gf_worker::stages::body::Body)> = Vec::new();
     if args.bodies == 0 {
         bodies.push(("reference".into(), "female", bench_body(args.body.as_ref())?));
     }
@@ -337,9 +337,9 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
             m.waist_cm,
             m.hips_cm
         );
-        bodies.push((label.clone(), sex.as_str(), crate::commands::body::Body::generated(&label, &mesh, m)));
+        bodies.push((label.clone(), sex.as_str(), gf_worker::stages::body::Body::generated(&label, &mesh, m)));
     }
-    let mut base = crate::commands::drape::load_config(args.sim.as_deref())?;
+    let mut base = gf_worker::stages::drape::load_config(args.sim.as_deref())?;
     base.resolution_cm = args.resolution;
     base.validate().map_err(|e| CommandError::input(format!("--resolution: {e}")))?;
     let mut fabrics: Vec<(String, gf_sim::config::SimConfig)> = Vec::new();
@@ -403,7 +403,7 @@ pub fn scenarios(args: &BenchScenariosArgs) -> Result<(), CommandError> {
                 };
                 crate::dataset::atomic::write_atomic(&spec_path, text.as_bytes(), false)?;
                 let out = dir.join(name);
-                let s = crate::commands::drape::drape_file(&spec_path, body, cfg, &[], None, &out)?;
+                let s = gf_worker::stages::drape::drape_file(&spec_path, body, cfg, &[], None, &out)?;
                 walls.push(s.wall_seconds);
                 tracing::info!(template = %t.name, %fabric, design = %name, outcome = %outcome(&s), wall_s = s.wall_seconds, "scenario");
                 if k == 0 {

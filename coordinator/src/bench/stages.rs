@@ -3,15 +3,15 @@
 //! the body and on any draped garments given, with 1 and 2 threads. Never asserted in tests.
 
 use crate::cli::BenchStageArgs;
-use crate::commands::body::{self, Body};
-use crate::commands::garment_obj::read_obj;
-use crate::commands::render::{frame, render_views, scene};
-use crate::commands::scan::garment_name;
 use crate::CommandError;
 use gf_geom::math::Vec3;
 use gf_geom::TriMesh;
 use gf_render::{Paint, RenderOptions};
 use gf_scan::ScanOptions;
+use gf_worker::stages::body::{self, Body};
+use gf_worker::stages::garment_obj::read_obj;
+use gf_worker::stages::render::{frame, render_views, scene};
+use gf_worker::stages::scan::garment_name;
 use std::f64::consts::TAU;
 use std::time::Instant;
 

@@ -1,34 +1,14 @@
 //! `garmentfarm assemble`: the flat panels meshed and placed in 3D (unwelded), and the box mesh with seams
 //! welded at their midpoints and pattern coordinates as `vt`, for other simulators.
 
-use super::body;
 use crate::cli::AssembleArgs;
 use crate::dataset::atomic::write_atomic;
 use crate::CommandError;
 use gf_mesh::obj::{garment_obj, segmentation_text};
-use gf_mesh::{assemble, AssemblyOptions, Garment, WeldMap};
+use gf_mesh::{AssemblyOptions, WeldMap};
 use gf_sim::body_collider::MeshCollider;
-use std::path::Path;
-
-/// Load a spec for a stage command: errors name the file (exit code 2).
-pub fn load_spec(path: &Path) -> Result<(String, gf_pattern::Spec), CommandError> {
-    let (spec, _) = gf_pattern::load_spec_file(path)?;
-    Ok((gf_pattern::spec_name(path, &spec), spec))
-}
-
-/// Mesh and place a spec; mesh errors are input errors naming the file.
-pub fn assemble_spec(path: &Path, spec: &gf_pattern::Spec, opts: &AssemblyOptions) -> Result<Garment, CommandError> {
-    let g = assemble(spec, opts).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
-    for w in &g.warnings {
-        tracing::warn!(spec = %path.display(), "{w}");
-    }
-    Ok(g)
-}
-
-/// Create the output folder if needed.
-pub fn output_dir(dir: &Path) -> Result<(), CommandError> {
-    std::fs::create_dir_all(dir).map_err(|e| CommandError::io(dir, e))
-}
+use gf_worker::stages::body;
+use gf_worker::stages::spec::{assemble_spec, load_spec, output_dir};
 
 pub fn run(args: &AssembleArgs) -> Result<(), CommandError> {
     let (name, spec) = load_spec(&args.spec)?;

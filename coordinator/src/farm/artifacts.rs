@@ -10,8 +10,7 @@ use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-/// Name of the body input of leased tasks when the run uses an OBJ body.
-pub const BODY_INPUT: &str = "body.obj";
+pub use gf_dataset::layout::BODY_INPUT;
 
 fn io(path: &Path, e: std::io::Error) -> Error {
     Error::Io(format!("{}: {e}", path.display()))

@@ -288,9 +288,9 @@ pub async fn mesh(
                 let obj = dir.join(layout::body_obj(&name));
                 let rec = dir.join(layout::body_json(&name));
                 let b = if obj.is_file() {
-                    crate::commands::body::load(Some(&obj))?
+                    gf_worker::stages::body::load(Some(&obj))?
                 } else if rec.is_file() {
-                    crate::commands::body::load_record(&rec)?
+                    gf_worker::stages::body::load_record(&rec)?
                 } else {
                     super::drape_api::default_body().clone()
                 };

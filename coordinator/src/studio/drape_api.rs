@@ -1,11 +1,10 @@
 //! Drapes from the template page: one at a time per server (a second is refused with a message), run on a
-//! thread of their own through `commands::drape::drape_file_observed`, progress streamed as server-sent
+//! thread of their own through `gf_worker::stages::drape::drape_file_observed`, progress streamed as server-sent
 //! events, cancelled through the solver's observer. Outputs go to the studio's own scratch folder only.
 
 use super::template_api::{applied, id_and_values, parse_body};
 use super::{mesh, resolve_inside, ApiError, ApiResult, Studio};
 use crate::cli::BodyMeasurementArgs;
-use crate::commands::body::{self, Body};
 use crate::dataset::atomic::write_atomic;
 use crate::CommandError;
 use axum::extract::{Path as UrlPath, State};
@@ -14,6 +13,7 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::Json;
 use gf_sim::config::SimConfig;
 use gf_sim::fabric::{FabricSpec, PRESETS};
+use gf_worker::stages::body::{self, Body};
 use serde_json::{json, Map, Value};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -149,7 +149,7 @@ fn request_body(st: &Studio, v: Option<&Value>) -> ApiResult<Body> {
                 arm_length: number(vals, "arm_length")?,
                 inseam: number(vals, "inseam")?,
             };
-            let meas = body::measurements(&args);
+            let meas = crate::commands::body::measurements(&args);
             let mesh = gf_body::generate(&meas)
                 .map_err(|e| ApiError::from(CommandError::input(format!("drape request: body measurements: {e}"))))?;
             Ok(Body::generated("measured body", &mesh, meas))
@@ -272,7 +272,7 @@ fn run_job(job: &Job, name: &str, spec: &gf_pattern::Spec, b: &Body, cfg: &SimCo
                 ControlFlow::Continue(())
             }
         };
-        let s = crate::commands::drape::drape_file_observed(&spec_path, b, cfg, &[], None, dir, &progress)?;
+        let s = gf_worker::stages::drape::drape_file_observed(&spec_path, b, cfg, &[], None, dir, &progress)?;
         let obj = dir.join(format!("{name}_sim.obj"));
         let garment = if obj.is_file() {
             mesh::garment_file(&obj, Some(&dir.join(format!("{name}_sim_segmentation.txt"))))?

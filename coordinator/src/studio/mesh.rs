@@ -1,10 +1,10 @@
 //! Meshes for the page's WebGL viewer: flat position, triangle and sRGB colour arrays, coloured by
 //! segmentation label with the renders' own palette (`gf_render::SegmentationPalette`).
 
-use crate::commands::body::Body;
-use crate::commands::garment_obj::{read_labels, read_obj};
 use crate::CommandError;
 use gf_render::{linear_to_srgb8, Rgb, SegmentationPalette, BODY_COLOUR, GARMENT_COLOUR};
+use gf_worker::stages::body::Body;
+use gf_worker::stages::garment_obj::{read_labels, read_obj};
 use serde_json::{json, Value};
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 //! on every change, constraints and self-intersection shown, drape with live progress and a WebGL view),
 //! datasets (a paged, filtered grid over an in-memory index, a page per garment, the farm's live progress).
 //! The server only calls library code: `commands::apply` and `templates` for patterns,
-//! `gf_pattern::draw` for SVG, `commands::drape` for drapes, `dataset::index` for datasets.
+//! `gf_pattern::draw` for SVG, `gf_worker::stages::drape` for drapes, `dataset::index` for datasets.
 //!
 //! Security (`security.rs`): loopback by default, a token for anything else, files only from inside the given
 //! folders, size-limited request bodies; the server writes only into its own scratch folder.
@@ -76,6 +76,12 @@ impl ApiError {
 impl From<crate::templates::TemplateError> for ApiError {
     fn from(e: crate::templates::TemplateError) -> Self {
         Self(StatusCode::UNPROCESSABLE_ENTITY, e.0)
+    }
+}
+
+impl From<gf_worker::stages::StageError> for ApiError {
+    fn from(e: gf_worker::stages::StageError) -> Self {
+        CommandError::from(e).into()
     }
 }
 

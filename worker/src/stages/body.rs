@@ -1,8 +1,6 @@
-//! `garmentfarm body` and the one place commands get a body from: a file (2021 unit rule) or our own.
+//! The one place the stages get a body from: a file (2021 unit rule), a `<name>_body.json` record, or our own.
 
-use crate::cli::{BodyArgs, BodyMeasurementArgs};
-use crate::dataset::atomic::write_atomic;
-use crate::CommandError;
+use super::StageError;
 use glam::DVec3;
 use std::path::Path;
 
@@ -38,9 +36,9 @@ impl Body {
 
     /// Refuse to dress a GarmentCode spec on our own body: GarmentCode places its panels around its A-pose
     /// bodies standing at y = 0, a metre away from ours (GARMENTCODE.md 2.7).
-    pub fn check_fits(&self, spec: &gf_pattern::Spec, spec_path: &Path) -> Result<(), CommandError> {
+    pub fn check_fits(&self, spec: &gf_pattern::Spec, spec_path: &Path) -> Result<(), StageError> {
         if spec.format == gf_pattern::Format::GarmentCode && self.ours {
-            return Err(CommandError::input(format!(
+            return Err(StageError::input(format!(
                 "{}: a GarmentCode spec is placed for GarmentCode's A-pose bodies (feet at y = 0), not for {}; \
                  give the body it was made for, e.g. --body mean_all.obj",
                 spec_path.display(),
@@ -75,31 +73,12 @@ impl Body {
     }
 }
 
-/// The measurements asked for on the command line over the default ones.
-pub fn measurements(a: &BodyMeasurementArgs) -> gf_body::BodyMeasurements {
-    let sex = a.sex.as_deref().and_then(gf_body::Sex::parse).unwrap_or_default();
-    let mut m = gf_body::BodyMeasurements::defaults(sex);
-    let set = |dst: &mut f64, v: Option<f64>| {
-        if let Some(v) = v {
-            *dst = v;
-        }
-    };
-    set(&mut m.height_cm, a.height);
-    set(&mut m.bust_cm, a.bust);
-    set(&mut m.waist_cm, a.waist);
-    set(&mut m.hips_cm, a.hips);
-    set(&mut m.shoulder_width_cm, a.shoulder_width);
-    set(&mut m.arm_length_cm, a.arm_length);
-    set(&mut m.inseam_cm, a.inseam);
-    m
-}
-
 /// Load `path` (any OBJ; x100 below 2.2 units tall, x0.1 above 220) or build our default body.
-pub fn load(path: Option<&Path>) -> Result<Body, CommandError> {
+pub fn load(path: Option<&Path>) -> Result<Body, StageError> {
     match path {
         None => Ok(Body { ours: true, ..Body::from_mesh("default body".into(), &gf_body::default_body()) }),
         Some(p) => {
-            let b = gf_body::load_obj(p).map_err(|e| CommandError::input(e.to_string()))?;
+            let b = gf_body::load_obj(p).map_err(|e| StageError::input(e.to_string()))?;
             for w in &b.warnings {
                 tracing::warn!(body = %p.display(), "{w}");
             }
@@ -109,27 +88,16 @@ pub fn load(path: Option<&Path>) -> Result<Body, CommandError> {
 }
 
 /// The measurements of a `<name>_body.json` record.
-pub fn from_record(path: &Path) -> Result<gf_body::BodyMeasurements, CommandError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+pub fn from_record(path: &Path) -> Result<gf_body::BodyMeasurements, StageError> {
+    let text = std::fs::read_to_string(path).map_err(|e| StageError::input(format!("{}: {e}", path.display())))?;
     gf_body::BodyRecord::from_json(&text)
         .and_then(|r| r.measurements())
-        .map_err(|e| CommandError::input(format!("{}: {e}", path.display())))
+        .map_err(|e| StageError::input(format!("{}: {e}", path.display())))
 }
 
 /// Our body built from a `<name>_body.json` record.
-pub fn load_record(path: &Path) -> Result<Body, CommandError> {
+pub fn load_record(path: &Path) -> Result<Body, StageError> {
     let m = from_record(path)?;
-    let mesh = gf_body::generate(&m).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+    let mesh = gf_body::generate(&m).map_err(|e| StageError::input(format!("{}: {e}", path.display())))?;
     Ok(Body::generated(&path.display().to_string(), &mesh, m))
-}
-
-pub fn run(args: &BodyArgs) -> Result<(), CommandError> {
-    let m = match &args.from {
-        Some(p) => from_record(p)?,
-        None => measurements(&args.measurements),
-    };
-    let mesh = gf_body::generate(&m).map_err(|e| CommandError::input(format!("body measurements: {e}")))?;
-    write_atomic(&args.output, mesh.to_obj_string().as_bytes(), true)?;
-    println!("wrote {} ({} vertices, {} triangles)", args.output.display(), mesh.positions.len(), mesh.triangles.len());
-    Ok(())
 }

@@ -1,12 +1,11 @@
-//! `garmentfarm drape`: sew and drape one spec on a body; outputs `<name>_sim.obj` (welded, normals, pattern
+//! The drape stage: sew and drape one spec on a body; outputs `<name>_sim.obj` (welded, normals, pattern
 //! coordinates as `vt`), `<name>_sim_segmentation.txt` and `<name>_sim_stats.json` with the outcome and every
-//! failure reason with its measured value. A failed drape is a result (exit 0), not an error.
+//! failure reason with its measured value. A failed drape is a result, not an error.
 
-use super::assemble::{assemble_spec, load_spec, output_dir};
-use super::body::{self, Body};
-use crate::cli::DrapeArgs;
-use crate::dataset::atomic::write_atomic;
-use crate::CommandError;
+use super::body::Body;
+use super::spec::{assemble_spec, load_spec, output_dir};
+use super::StageError;
+use gf_dataset::atomic::write_atomic;
 use gf_mesh::obj::{garment_obj, segmentation_text, vertex_normals};
 use gf_mesh::AssemblyOptions;
 use gf_pattern::intersect::first_self_intersecting_panel;
@@ -19,12 +18,12 @@ use std::ops::ControlFlow;
 use std::path::Path;
 
 /// Read a sim config (ours or 2021 sim-props); none = defaults.
-pub fn load_config(path: Option<&Path>) -> Result<SimConfig, CommandError> {
+pub fn load_config(path: Option<&Path>) -> Result<SimConfig, StageError> {
     match path {
         None => Ok(SimConfig::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| CommandError::input(format!("{}: {e}", p.display())))?;
-            SimConfig::from_json_str(&text).map_err(|e| CommandError::input(format!("{}: {e}", p.display())))
+            let text = std::fs::read_to_string(p).map_err(|e| StageError::input(format!("{}: {e}", p.display())))?;
+            SimConfig::from_json_str(&text).map_err(|e| StageError::input(format!("{}: {e}", p.display())))
         }
     }
 }
@@ -54,7 +53,7 @@ pub fn drape_file(
     flip_seams: &[usize],
     seed: Option<u64>,
     out_dir: &Path,
-) -> Result<DrapeSummary, CommandError> {
+) -> Result<DrapeSummary, StageError> {
     drape_file_observed(spec_path, body, cfg, flip_seams, seed, out_dir, &|_| ControlFlow::Continue(()))
 }
 
@@ -68,7 +67,7 @@ pub fn drape_file_observed(
     seed: Option<u64>,
     out_dir: &Path,
     progress: &dyn Fn(&gf_sim::drape::Progress) -> ControlFlow<()>,
-) -> Result<DrapeSummary, CommandError> {
+) -> Result<DrapeSummary, StageError> {
     let (name, spec) = load_spec(spec_path)?;
     body.check_fits(&spec, spec_path)?;
     output_dir(out_dir)?;
@@ -82,9 +81,9 @@ pub fn drape_file_observed(
                   steps,
                   sewing_steps,
                   locations|
-     -> Result<DrapeSummary, CommandError> {
+     -> Result<DrapeSummary, StageError> {
         stats["fabric"] = json!(fabric);
-        let text = crate::dataset::properties::to_text(&stats);
+        let text = gf_dataset::properties::to_text(&stats);
         write_atomic(&out("sim_stats.json"), text.as_bytes(), false)?;
         Ok(DrapeSummary {
             name: name.clone(),
@@ -118,7 +117,7 @@ pub fn drape_file_observed(
     let mut g = assemble_spec(spec_path, &spec, &opts)?;
     body.place(&mut g);
     let collider = MeshCollider::new(&body.positions, &body.triangles)
-        .map_err(|e| CommandError::input(format!("{}: {e}", body.name)))?;
+        .map_err(|e| StageError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
     if let Some(floor) = collider.floor() {
         let lowest = g.positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
@@ -148,13 +147,13 @@ pub fn drape_file_observed(
         let gf_sim::model::ModelError::DegenerateTriangle(t) = e;
         let panel = g.panels.iter().find(|p| (p.first_triangle..p.first_triangle + p.triangle_count).contains(&t));
         let panel = panel.map_or("?", |p| p.name.as_str());
-        CommandError::input(format!(
+        StageError::input(format!(
             "{}: panel `{panel}`: {e} (a sliver: check the panel's vertices)",
             spec_path.display()
         ))
     })?;
     if d.log.cancelled {
-        return Err(CommandError::input(format!("{}: the drape was cancelled", spec_path.display())));
+        return Err(StageError::input(format!("{}: the drape was cancelled", spec_path.display())));
     }
     let body_edges = gf_geom::unique_edges(&body.triangles);
     let (measures, failures) = check(&g, &d, &collider, &body.positions, &body_edges, cfg);
@@ -184,24 +183,4 @@ pub fn drape_file_observed(
         "wall_time_s": l.wall_seconds,
     });
     finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps, measures.locations.clone())
-}
-
-pub fn run(args: &DrapeArgs) -> Result<(), CommandError> {
-    let cfg = load_config(args.sim.as_deref())?;
-    let body = body::load(args.body.as_deref())?;
-    let s = drape_file(&args.spec, &body, &cfg, &args.flip_seams, None, &args.output)?;
-    let verdict = if s.failures.is_empty() {
-        "ok".to_owned()
-    } else {
-        s.failures
-            .iter()
-            .map(|f| format!("{} ({} = {:.4} > {})", f.reason, f.measure, f.value, f.threshold))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    println!(
-        "{}: {} nodes, {} sewing + {} drape steps, {:.2} s: {verdict}",
-        s.name, s.nodes, s.sewing_steps, s.steps, s.wall_seconds
-    );
-    Ok(())
 }

@@ -1,17 +1,16 @@
-//! `garmentfarm render`: front and back pictures of a garment on its body (SPEC B.7.8, B.11.1),
+//! The render stage: front and back pictures of a garment on its body (SPEC B.7.8, B.11.1),
 //! `<name>_camera_front.png` and `<name>_camera_back.png`, optionally coloured by segmentation label.
 //!
 //! The cameras are orthographic and framed on the body (with a 5 % margin), so every garment on one body is
 //! drawn at the same place and scale, and a garment that fell off shows as missing rather than shrinking
 //! the body to a dot; see gf-render.
 
-use super::assemble::output_dir;
-use super::body::{self, Body};
+use super::body::Body;
 use super::garment_obj::{read_labels, read_obj};
 use super::scan::garment_name;
-use crate::cli::RenderArgs;
-use crate::dataset::atomic::write_atomic;
-use crate::CommandError;
+use super::spec::output_dir;
+use super::StageError;
+use gf_dataset::atomic::write_atomic;
 use gf_render::{Camera, Paint, RenderMesh, RenderOptions, Scene, SegmentationPalette, View};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -83,10 +82,10 @@ pub fn render_files(
     body: &Body,
     settings: &RenderSettings,
     out_dir: &Path,
-) -> Result<RenderSummary, CommandError> {
+) -> Result<RenderSummary, StageError> {
     let start = Instant::now();
     let name = garment_name(mesh);
-    settings.options.validate().map_err(|e| CommandError::input(e.to_string()))?;
+    settings.options.validate().map_err(|e| StageError::input(e.to_string()))?;
     let obj = read_obj(mesh)?;
     let paint = match segmentation {
         None => Paint::Uniform(settings.garment_colour),
@@ -106,10 +105,10 @@ pub fn render_files(
             return Ok(RenderSummary { name, faces, outputs: Vec::new(), seconds, timed_out: true });
         }
         Err(gf_render::RenderError::Mesh { mesh: m, message }) if m == "body" => {
-            return Err(CommandError::input(format!("{}: {message}", body.name)))
+            return Err(StageError::input(format!("{}: {message}", body.name)))
         }
-        Err(gf_render::RenderError::Png(e)) => return Err(CommandError::Other(anyhow::anyhow!("png encoding: {e}"))),
-        Err(e) => return Err(CommandError::input(format!("{}: {e}", mesh.display()))),
+        Err(gf_render::RenderError::Png(e)) => return Err(StageError::Other(format!("png encoding: {e}"))),
+        Err(e) => return Err(StageError::input(format!("{}: {e}", mesh.display()))),
     };
     output_dir(out_dir)?;
     let mut outputs = Vec::new();
@@ -119,25 +118,4 @@ pub fn render_files(
         outputs.push(path);
     }
     Ok(RenderSummary { name, faces, outputs, seconds: start.elapsed().as_secs_f64(), timed_out: false })
-}
-
-pub fn run(args: &RenderArgs) -> Result<(), CommandError> {
-    let body = body::load(args.body.as_deref())?;
-    let settings = RenderSettings {
-        options: RenderOptions { size: args.size, supersample: args.supersample, ..RenderOptions::default() },
-        garment_colour: args.garment_color.unwrap_or(gf_render::GARMENT_COLOUR),
-        ..RenderSettings::default()
-    };
-    let s = render_files(&args.mesh, args.segmentation.as_deref(), &body, &settings, &args.output)?;
-    if s.timed_out {
-        return Err(CommandError::input(format!(
-            "{}: the render passed its wall-time budget of {} s after {:.1} s; nothing written",
-            args.mesh.display(),
-            settings.max_wall_seconds,
-            s.seconds
-        )));
-    }
-    let files: Vec<String> = s.outputs.iter().map(|p| p.display().to_string()).collect();
-    println!("{}: {} faces, {:.2} s; wrote {}", s.name, s.faces, s.seconds, files.join(", "));
-    Ok(())
 }

@@ -1,13 +1,12 @@
-//! `garmentfarm scan`: scan imitation of one draped garment (SPEC B.10), writing
+//! The scan stage: scan imitation of one draped garment (SPEC B.10), writing
 //! `<name>_scan_imitation.obj` (the visible faces, with their texture coordinates and normals) and
 //! `<name>_scan_imitation_segmentation.txt` (the labels of the vertices that are left).
 
-use super::assemble::output_dir;
-use super::body::{self, Body};
+use super::body::Body;
 use super::garment_obj::{read_labels, read_obj, subset_obj_text};
-use crate::cli::ScanArgs;
-use crate::dataset::atomic::write_atomic;
-use crate::CommandError;
+use super::spec::output_dir;
+use super::StageError;
+use gf_dataset::atomic::write_atomic;
 use gf_scan::ScanOptions;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -55,13 +54,13 @@ pub fn scan_files(
     body: &Body,
     settings: &ScanSettings,
     out_dir: &Path,
-) -> Result<ScanSummary, CommandError> {
+) -> Result<ScanSummary, StageError> {
     let start = Instant::now();
     let name = garment_name(mesh);
     let seed = settings.seed.unwrap_or_else(|| seed_from_name(&name));
     let (rays, visible) = (settings.rays, settings.visible);
     let options = ScanOptions { rays, visible, seed };
-    options.validate().map_err(|e| CommandError::input(e.to_string()))?;
+    options.validate().map_err(|e| StageError::input(e.to_string()))?;
     let obj = read_obj(mesh)?;
     let labels = read_labels(segmentation, obj.positions.len(), mesh)?;
     let garment = obj.tri_mesh();
@@ -83,11 +82,10 @@ pub fn scan_files(
                 timed_out: true,
             })
         }
-        Err(gf_scan::ScanError::Body(e)) => return Err(CommandError::input(format!("{}: {e}", body.name))),
-        Err(e) => return Err(CommandError::input(format!("{}: {e}", mesh.display()))),
+        Err(gf_scan::ScanError::Body(e)) => return Err(StageError::input(format!("{}: {e}", body.name))),
+        Err(e) => return Err(StageError::input(format!("{}: {e}", mesh.display()))),
     };
-    let kept_labels =
-        scan.carry(&labels).map_err(|e| CommandError::input(format!("{}: {e}", segmentation.display())))?;
+    let kept_labels = scan.carry(&labels).map_err(|e| StageError::input(format!("{}: {e}", segmentation.display())))?;
     let header = format!(
         "# garmentfarm scan imitation of {}: units cm; {} of {} faces seen ({} rays per face, {} must see, seed {seed})\n",
         mesh.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -117,30 +115,4 @@ pub fn scan_files(
         seconds: start.elapsed().as_secs_f64(),
         timed_out: false,
     })
-}
-
-pub fn run(args: &ScanArgs) -> Result<(), CommandError> {
-    let body = body::load(args.body.as_deref())?;
-    let settings = ScanSettings { rays: args.rays, visible: args.visible, seed: args.seed, ..ScanSettings::default() };
-    let s = scan_files(&args.mesh, &args.segmentation, &body, &settings, &args.output)?;
-    if s.timed_out {
-        return Err(CommandError::input(format!(
-            "{}: the scan passed its wall-time budget of {} s after {:.1} s; nothing written",
-            args.mesh.display(),
-            settings.max_wall_seconds,
-            s.seconds
-        )));
-    }
-    println!(
-        "{}: {} of {} faces removed ({} of {} vertices), {} rays, {:.2} s; wrote {}",
-        s.name,
-        s.faces_removed,
-        s.faces,
-        s.vertices_removed,
-        s.vertices,
-        s.rays_cast,
-        s.seconds,
-        s.outputs[0].display()
-    );
-    Ok(())
 }

@@ -7,11 +7,11 @@
 //! problems listed in name order.
 
 use super::validate_deep;
-use crate::commands::garment_obj::{parse_obj, ObjMesh};
 use crate::dataset::index::{DatasetIndex, Origin};
 use crate::dataset::layout::{self, PROPERTIES_FILE};
 use crate::CommandError;
 use gf_task::Stage;
+use gf_worker::stages::garment_obj::{parse_obj, ObjMesh};
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
@@ -332,7 +332,7 @@ fn check_datapoint(e: &Expect, name: &str, problems: &mut Vec<Problem>) -> Optio
     let mut out = DatapointFiles { sim_mesh: None, sim_stats: None, sim_stitch: None };
     if present.contains(&layout::body_json(n)) {
         let p = path_of(&layout::body_json(n));
-        if let Err(err) = crate::commands::body::from_record(&p) {
+        if let Err(err) = gf_worker::stages::body::from_record(&p) {
             problems.push(Problem::new(rel(&layout::body_json(n)), strip(&p, err.to_string())));
         }
     }

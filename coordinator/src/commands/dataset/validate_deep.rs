@@ -5,13 +5,13 @@
 //! pairs need the solver's history, which a saved mesh does not keep, so they are not measured again.
 
 use super::validate::{DatapointFiles, Expect, Problem};
-use crate::commands::body::{self, Body};
 use crate::dataset::index::{DatasetIndex, Origin};
 use crate::dataset::layout::{self, PROPERTIES_FILE};
 use crate::CommandError;
 use gf_sim::body_collider::MeshCollider;
 use gf_sim::config::SimConfig;
 use gf_sim::quality::{contact_failures, contact_measures, Measures};
+use gf_worker::stages::body::{self, Body};
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -162,7 +162,7 @@ impl DeepContext {
 /// `gf_sim::quality` measures it: a triangle's `vt` corners are its garment vertices (pattern coordinates in
 /// cm), its `v` corners the welded nodes; a garment vertex is on a seam exactly when its node is `stitch`.
 /// None when the mesh has no texture coordinates on its faces.
-fn seam_max_stretch(mesh: &crate::commands::garment_obj::ObjMesh, stitch: &[bool]) -> Option<f64> {
+fn seam_max_stretch(mesh: &gf_worker::stages::garment_obj::ObjMesh, stitch: &[bool]) -> Option<f64> {
     let mut worst: f64 = 0.0;
     for t in &mesh.triangles {
         let vt = t.vt?;

@@ -2,8 +2,8 @@
 //! and which garments failed where. Works for our datasets and for the original 2021 layout (SPEC B.11):
 //! both keep one folder per datapoint and the failure lists under `<section>.stats.fails`.
 
-use crate::dataset::layout::PROPERTIES_FILE;
-use crate::dataset::DatasetError;
+use crate::layout::PROPERTIES_FILE;
+use crate::DatasetError;
 use gf_task::Stage;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};

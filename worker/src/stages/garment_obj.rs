@@ -1,4 +1,4 @@
-//! Reading a garment OBJ and its segmentation for the scan and render commands, and writing the scanned
+//! Reading a garment OBJ and its segmentation for the scan and render stages, and writing the scanned
 //! garment back in the same form.
 //!
 //! Why not `tobj` (which reads bodies in gf-body): segmentation files have one label per `v` line in file
@@ -9,7 +9,7 @@
 //! cloth simulator (ours, Maya's OBJExport) holds; other statements (`o`, `g`, `s`, `usemtl`, ...) are
 //! ignored. Polygons are split into triangle fans. Every error names the file and the line.
 
-use crate::CommandError;
+use super::StageError;
 use glam::{DVec2, DVec3};
 use std::fmt::Write;
 use std::path::Path;
@@ -38,19 +38,19 @@ impl ObjMesh {
     }
 }
 
-fn input(path: &Path, line: usize, msg: impl std::fmt::Display) -> CommandError {
-    CommandError::input(format!("{}: line {line}: {msg}", path.display()))
+fn input(path: &Path, line: usize, msg: impl std::fmt::Display) -> StageError {
+    StageError::input(format!("{}: line {line}: {msg}", path.display()))
 }
 
 /// Reads `path`: fails (exit code 2, naming the file) when it cannot be read, has a malformed or non-finite
 /// number, a face index out of range, or no faces.
-pub fn read_obj(path: &Path) -> Result<ObjMesh, CommandError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+pub fn read_obj(path: &Path) -> Result<ObjMesh, StageError> {
+    let text = std::fs::read_to_string(path).map_err(|e| StageError::input(format!("{}: {e}", path.display())))?;
     parse_obj(path, &text)
 }
 
 /// [`read_obj`] on text already read (`path` names it in errors).
-pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, CommandError> {
+pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, StageError> {
     let mut m = ObjMesh::default();
     // Corners as (v, vt, vn) with 1-based or negative indices resolved to 0-based, all faces in one array
     // (a face is its line and its range of corners: no allocation per face, which dominated the reading of
@@ -126,7 +126,7 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<ObjMesh, CommandError> {
         }
     }
     if m.triangles.is_empty() {
-        return Err(CommandError::input(format!("{}: the mesh has no faces", path.display())));
+        return Err(StageError::input(format!("{}: the mesh has no faces", path.display())));
     }
     Ok(m)
 }
@@ -137,7 +137,7 @@ fn numbers<'a, const N: usize>(
     line: usize,
     what: &str,
     words: &mut impl Iterator<Item = &'a str>,
-) -> Result<[f64; N], CommandError> {
+) -> Result<[f64; N], StageError> {
     let mut out = [0.0; N];
     for (i, o) in out.iter_mut().enumerate() {
         let w = words.next().ok_or_else(|| input(path, line, format!("{what}: expected {N} numbers, found {i}")))?;
@@ -148,7 +148,7 @@ fn numbers<'a, const N: usize>(
 
 /// One face corner `v`, `v/vt`, `v//vn` or `v/vt/vn`; negative indices count back from the last element
 /// read so far. Returns 0-based indices (possibly out of range, checked by the caller).
-fn corner(path: &Path, line: usize, word: &str, counts: [usize; 3]) -> Result<[Option<i64>; 3], CommandError> {
+fn corner(path: &Path, line: usize, word: &str, counts: [usize; 3]) -> Result<[Option<i64>; 3], StageError> {
     let mut out = [None; 3];
     // Split on `/` by bytes (a `str` pattern search per corner was a tenth of reading a large mesh).
     let mut parts = word.as_bytes().split(|&b| b == b'/').map(|p| std::str::from_utf8(p).unwrap_or("?"));
@@ -193,11 +193,11 @@ fn index(s: &str) -> Option<i64> {
 }
 
 /// One label per line (SPEC B.9.2); must match the vertex count of `mesh_path`'s `vertices`.
-pub fn read_labels(path: &Path, vertices: usize, mesh_path: &Path) -> Result<Vec<String>, CommandError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CommandError::input(format!("{}: {e}", path.display())))?;
+pub fn read_labels(path: &Path, vertices: usize, mesh_path: &Path) -> Result<Vec<String>, StageError> {
+    let text = std::fs::read_to_string(path).map_err(|e| StageError::input(format!("{}: {e}", path.display())))?;
     let labels: Vec<String> = text.lines().map(str::to_owned).collect();
     if labels.len() != vertices {
-        return Err(CommandError::input(format!(
+        return Err(StageError::input(format!(
             "{}: {} labels for the {vertices} vertices of {}",
             path.display(),
             labels.len(),

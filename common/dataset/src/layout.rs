@@ -4,6 +4,8 @@
 pub const PROPERTIES_FILE: &str = "dataset_properties.json";
 /// A datapoint's spec file inside its folder.
 pub const SPEC_FILE: &str = "specification.json";
+/// The run's OBJ body as an input of the farm's leased tasks (when the run drapes on an OBJ body).
+pub const BODY_INPUT: &str = "body.obj";
 
 /// The body a garment was draped on, when the run samples bodies: its record and (optionally) its mesh.
 pub fn body_json(name: &str) -> String {

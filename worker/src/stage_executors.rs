@@ -2,16 +2,16 @@
 //! `render` commands, behind `gf_task::StageExecutor`. A drape that fails its quality checks is a successful
 //! task whose stats carry the failure lists; only errors (bad input, I/O) fail the task.
 
-use super::body::{self, Body};
-use crate::CommandError;
+use crate::stages::body::{self, Body};
+use crate::stages::StageError;
 use gf_task::{Stage, StageExecutor, StageFailure, StageOutput, StageStats, TaskInput};
 use std::path::Path;
 use std::sync::Arc;
 
-fn failure(e: impl Into<CommandError>) -> StageFailure {
+fn failure(e: impl Into<StageError>) -> StageFailure {
     match e.into() {
         // The same input fails the same way on any worker.
-        CommandError::Input(m) => StageFailure::permanent(m),
+        StageError::Input(m) => StageFailure::permanent(m),
         other => StageFailure::retryable(other.to_string()),
     }
 }
@@ -26,8 +26,8 @@ fn input<'a>(task: &'a TaskInput, name: &str) -> Result<&'a Path, StageFailure> 
 /// The task's body: the garment's own (`<name>_body.json`, when the run samples bodies), the run's OBJ, or
 /// our default body.
 fn task_body(task: &TaskInput) -> Result<Body, StageFailure> {
-    let record = task.inputs.get(&crate::dataset::layout::body_json(&task.garment));
-    let obj = task.inputs.get(crate::farm::artifacts::BODY_INPUT);
+    let record = task.inputs.get(&gf_dataset::layout::body_json(&task.garment));
+    let obj = task.inputs.get(gf_dataset::layout::BODY_INPUT);
     let mut b = match record {
         Some(r) => body::load_record(r),
         None => body::load(obj.map(|p| p.as_path())),
@@ -47,7 +47,7 @@ impl StageExecutor for DrapeExecutor {
     fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
         // The spec under the garment's name, so outputs are named after it.
         let spec = scratch.join(format!("{}.json", task.garment));
-        std::fs::copy(input(task, crate::dataset::layout::SPEC_FILE)?, &spec)
+        std::fs::copy(input(task, gf_dataset::layout::SPEC_FILE)?, &spec)
             .map_err(|e| StageFailure::retryable(e.to_string()))?;
         let cfg = if task.config.as_object().is_none_or(|m| m.is_empty()) {
             gf_sim::config::SimConfig::default()
@@ -56,7 +56,7 @@ impl StageExecutor for DrapeExecutor {
                 .map_err(|e| StageFailure::permanent(format!("sim settings: {e}")))?
         };
         let body = task_body(task)?;
-        let s = super::drape::drape_file_observed(&spec, &body, &cfg, &[], Some(task.seed), scratch, &|_| {
+        let s = crate::stages::drape::drape_file_observed(&spec, &body, &cfg, &[], Some(task.seed), scratch, &|_| {
             progress();
             std::ops::ControlFlow::Continue(())
         })
@@ -69,12 +69,8 @@ impl StageExecutor for DrapeExecutor {
             o.remove("wall_time_s");
         }
         let stats_file = scratch.join(format!("{}_sim_stats.json", task.garment));
-        crate::dataset::atomic::write_atomic(
-            &stats_file,
-            crate::dataset::properties::to_text(&file_stats).as_bytes(),
-            false,
-        )
-        .map_err(failure)?;
+        gf_dataset::atomic::write_atomic(&stats_file, gf_dataset::properties::to_text(&file_stats).as_bytes(), false)
+            .map_err(failure)?;
         let mut stats =
             StageStats { fails: s.failures.iter().map(|f| f.reason.to_owned()).collect(), ..Default::default() };
         stats.fails.dedup();
@@ -107,11 +103,11 @@ impl StageExecutor for ScanExecutor {
         let g = &task.garment;
         let mesh = input(task, &format!("{g}_sim.obj"))?;
         let seg = input(task, &format!("{g}_sim_segmentation.txt"))?;
-        let settings = super::scan::ScanSettings::from_json(&task.config, Some(task.seed))
+        let settings = gf_scan::ScanSettings::from_json(&task.config, Some(task.seed))
             .map_err(|e| StageFailure::permanent(e.to_string()))?;
         let body = task_body(task)?;
         progress();
-        let s = super::scan::scan_files(mesh, seg, &body, &settings, scratch).map_err(failure)?;
+        let s = crate::stages::scan::scan_files(mesh, seg, &body, &settings, scratch).map_err(failure)?;
         if s.timed_out {
             return Ok(timed_out());
         }
@@ -128,11 +124,11 @@ impl StageExecutor for RenderExecutor {
     fn execute(&self, task: &TaskInput, scratch: &Path, progress: &dyn Fn()) -> Result<StageOutput, StageFailure> {
         let g = &task.garment;
         let mesh = input(task, &format!("{g}_sim.obj"))?;
-        let settings = super::render::RenderSettings::from_json(&task.config)
-            .map_err(|e| StageFailure::permanent(e.to_string()))?;
+        let settings =
+            gf_render::RenderSettings::from_json(&task.config).map_err(|e| StageFailure::permanent(e.to_string()))?;
         let body = task_body(task)?;
         progress();
-        let s = super::render::render_files(mesh, None, &body, &settings, scratch).map_err(failure)?;
+        let s = crate::stages::render::render_files(mesh, None, &body, &settings, scratch).map_err(failure)?;
         if s.timed_out {
             return Ok(timed_out());
         }
@@ -145,8 +141,8 @@ impl StageExecutor for RenderExecutor {
 
 /// Register the real executors for every leased stage that has none yet (an embedding program, such as the
 /// test binary, may have registered its own first).
-pub fn register() {
-    let have = gf_worker::executors();
+pub fn register_stage_executors() {
+    let have = crate::executors();
     let ours: [(Stage, Arc<dyn StageExecutor>); 3] = [
         (Stage::Drape, Arc::new(DrapeExecutor)),
         (Stage::Scan, Arc::new(ScanExecutor)),
@@ -154,7 +150,7 @@ pub fn register() {
     ];
     for (stage, e) in ours {
         if have.get(stage).is_none() {
-            gf_worker::register_global(stage, e);
+            crate::register_global(stage, e);
         }
     }
 }

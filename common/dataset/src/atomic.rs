@@ -1,6 +1,6 @@
 //! Atomic file writes: a temporary file in the same folder, then a rename, so readers never see half a file.
 
-use crate::dataset::DatasetError;
+use crate::DatasetError;
 use std::io::Write;
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! A dataset folder is built in a scratch folder beside its target and renamed into place when complete, so
 //! an interrupted command never leaves half a dataset; an existing non-empty target is refused.
 
-use crate::dataset::DatasetError;
+use crate::DatasetError;
 use std::path::Path;
 
 /// Refuse to touch a folder that already holds something: nothing already written is overwritten.
