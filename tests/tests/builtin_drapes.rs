@@ -216,7 +216,10 @@ fn bad_body_samplers_are_refused_before_anything_runs() {
         (json!({"sample": {"sex": ["female", "other"]}}), "$.body.sample.sex[1]:"),
         (json!({"sample": {"height": [100, 150]}}), "$.body.sample: the ranges allow an implausible body"),
         (json!({"sample": "everyone"}), "$.body.sample: expected \"population\""),
-        (json!({"sample": "population", "write_mesh": 1}), "$.body.write_mesh: expected true or false"),
+        (
+            json!({"sample": "population", "write_mesh": 1}),
+            "$.body.write_mesh: invalid type: integer `1`, expected a boolean",
+        ),
     ];
     for (i, (body, want)) in cases.into_iter().enumerate() {
         let cfg = dir.path().join(format!("bad{i}.json"));

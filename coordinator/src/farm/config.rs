@@ -1,5 +1,6 @@
-//! The dataset config (JSON): what a run makes. Parsed by hand from `serde_json::Value` so that every error
-//! names the file and the JSON path; resolved (templates read and checked, the body read) before anything
+//! The dataset config (JSON): what a run makes. Deserialised by serde into the config as written
+//! (`RawConfig`: unknown keys refused, through `serde_path_to_error` so that every error names the file and
+//! the JSON path, `$.templates[1].count`), then checked and resolved (templates read and checked, the body read) before anything
 //! starts, and stored in the run's database so that a resume makes exactly the same dataset.
 //!
 //! ```json
@@ -171,35 +172,16 @@ impl RunConfig {
 
     /// Resolve a parsed config; `file` names it in messages, `base` anchors relative paths.
     pub fn from_value(v: &Value, file: &str, base: &Path) -> Result<Self, FarmError> {
-        let obj = v.as_object().ok_or_else(|| bad(file, "$", "expected a JSON object"))?;
-        const KEYS: &[&str] = &[
-            "name",
-            "seed",
-            "templates",
-            "body",
-            "stages",
-            "sample",
-            "sim",
-            "scan",
-            "render",
-            "max_attempts",
-            "lease_seconds",
-            "backoff_seconds",
-        ];
-        if let Some(k) = obj.keys().find(|k| !KEYS.contains(&k.as_str())) {
-            return Err(bad(file, &format!("$.{k}"), format!("unknown key (known: {})", KEYS.join(", "))));
+        let Object::<RawConfig>(raw) = serde_path_to_error::deserialize(v).map_err(|e| {
+            let at = json_path(e.path());
+            bad(file, &at, e.into_inner())
+        })?;
+        if let Some(s) = &raw.name {
+            check_component(s).map_err(|e| bad(file, "$.name", e))?;
         }
-        let name = match obj.get("name") {
-            None => None,
-            Some(Value::String(s)) => {
-                check_component(s).map_err(|e| bad(file, "$.name", e))?;
-                Some(s.clone())
-            }
-            Some(_) => return Err(bad(file, "$.name", "expected a string")),
-        };
-        let seed = uint(obj, "seed", file)?.unwrap_or(1);
-        let templates = parse_templates(obj.get("templates"), file, base)?;
-        let body = parse_body(obj.get("body"), file, base)?;
+        let seed = raw.seed.unwrap_or(1);
+        let templates = parse_templates(raw.templates.as_deref(), file, base)?;
+        let body = parse_body(raw.body.as_ref(), file, base)?;
         if let Some(t) = templates.iter().find(|t| t.garmentcode) {
             if !matches!(body, BodySpec::Obj { .. }) {
                 return Err(bad(
@@ -213,49 +195,42 @@ impl RunConfig {
                 ));
             }
         }
-        let stages = parse_stages(obj.get("stages"), file)?;
-        let (intersection_test, sample_max_attempts) = parse_sample(obj.get("sample"), file)?;
-        let section = |k: &str| -> Result<Value, FarmError> {
-            match obj.get(k) {
-                None => Ok(json!({})),
-                Some(v @ Value::Object(_)) => Ok(v.clone()),
-                Some(_) => Err(bad(file, &format!("$.{k}"), "expected a JSON object")),
-            }
+        let stages = parse_stages(raw.stages.as_deref(), file)?;
+        let sample = raw.sample.map(|o| o.0).unwrap_or_default();
+        let intersection_test = sample.intersection_test.unwrap_or(TestName::Curve).as_str().to_owned();
+        let sample_max_attempts = match sample.max_attempts {
+            None => gf_pattern::sample::DEFAULT_MAX_ATTEMPTS,
+            Some(n) if (1..=100_000).contains(&n) => n as u32,
+            Some(_) => return Err(bad(file, "$.sample.max_attempts", "expected 1 to 100000")),
         };
-        let max_attempts = uint(obj, "max_attempts", file)?.unwrap_or(DEFAULT_MAX_ATTEMPTS as u64);
+        let max_attempts = raw.max_attempts.unwrap_or(DEFAULT_MAX_ATTEMPTS as u64);
         if !(1..=1000).contains(&max_attempts) {
             return Err(bad(file, "$.max_attempts", "expected 1 to 1000"));
         }
-        let lease = number(obj.get("lease_seconds"), "$.lease_seconds", file)?.unwrap_or(DEFAULT_LEASE_SECONDS);
+        let lease = seconds(raw.lease_seconds, "$.lease_seconds", file)?.unwrap_or(DEFAULT_LEASE_SECONDS);
         if !(0.2..=86_400.0).contains(&lease) {
             return Err(bad(file, "$.lease_seconds", "expected 0.2 to 86400 seconds"));
         }
         let (mut base_ms, mut max_ms) = (1000u64, 300_000u64);
-        match obj.get("backoff_seconds") {
-            None => {}
-            Some(Value::Object(b)) => {
-                if let Some(k) = b.keys().find(|k| *k != "base" && *k != "max") {
-                    return Err(bad(file, &format!("$.backoff_seconds.{k}"), "unknown key (known: base, max)"));
-                }
-                if let Some(x) = number(b.get("base"), "$.backoff_seconds.base", file)? {
-                    base_ms = (x * 1000.0) as u64;
-                }
-                if let Some(x) = number(b.get("max"), "$.backoff_seconds.max", file)? {
-                    max_ms = (x * 1000.0) as u64;
-                }
-                if max_ms < base_ms {
-                    return Err(bad(file, "$.backoff_seconds", "max is below base"));
-                }
+        if let Some(Object(b)) = raw.backoff_seconds {
+            if let Some(x) = seconds(b.base, "$.backoff_seconds.base", file)? {
+                base_ms = (x * 1000.0) as u64;
             }
-            Some(_) => return Err(bad(file, "$.backoff_seconds", "expected {\"base\": s, \"max\": s}")),
+            if let Some(x) = seconds(b.max, "$.backoff_seconds.max", file)? {
+                max_ms = (x * 1000.0) as u64;
+            }
+            if max_ms < base_ms {
+                return Err(bad(file, "$.backoff_seconds", "max is below base"));
+            }
         }
-        let (sim, scan, render) = (section("sim")?, section("scan")?, section("render")?);
+        let section = |m: Option<Map<String, Value>>| Value::Object(m.unwrap_or_default());
+        let (sim, scan, render) = (section(raw.sim), section(raw.scan), section(raw.render));
         // The stage settings are checked now, not as a dead letter per garment later.
         check_stage_settings(Stage::Drape, &sim, file, "$.sim")?;
         check_stage_settings(Stage::Scan, &scan, file, "$.scan")?;
         check_stage_settings(Stage::Render, &render, file, "$.render")?;
         Ok(Self {
-            name,
+            name: raw.name,
             seed,
             templates,
             body,
@@ -271,6 +246,220 @@ impl RunConfig {
             backoff_max_ms: max_ms,
         })
     }
+}
+
+/// The config file as written: every key known (`deny_unknown_fields`), every value of its JSON type, and
+/// a key given as `null` refused like any other wrong type ([`present`]). `RunConfig::from_value` then checks
+/// ranges and combinations and resolves files.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    #[serde(default, deserialize_with = "present")]
+    name: Option<String>,
+    #[serde(default, deserialize_with = "present")]
+    seed: Option<u64>,
+    #[serde(default, deserialize_with = "present")]
+    templates: Option<Vec<Object<RawTemplate>>>,
+    #[serde(default, deserialize_with = "present")]
+    body: Option<RawBody>,
+    #[serde(default, deserialize_with = "present")]
+    stages: Option<Vec<String>>,
+    #[serde(default, deserialize_with = "present")]
+    sample: Option<Object<RawSample>>,
+    #[serde(default, deserialize_with = "present")]
+    sim: Option<Map<String, Value>>,
+    #[serde(default, deserialize_with = "present")]
+    scan: Option<Map<String, Value>>,
+    #[serde(default, deserialize_with = "present")]
+    render: Option<Map<String, Value>>,
+    #[serde(default, deserialize_with = "present")]
+    max_attempts: Option<u64>,
+    #[serde(default, deserialize_with = "present")]
+    lease_seconds: Option<f64>,
+    #[serde(default, deserialize_with = "present")]
+    backoff_seconds: Option<Object<RawBackoff>>,
+}
+
+/// One `templates` entry: a template (`path` or `builtin`, with `count`) or finished designs (`spec` or
+/// `specs`); which keys go together is checked in `parse_templates`, so the error names the key.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTemplate {
+    #[serde(default, deserialize_with = "present")]
+    path: Option<String>,
+    #[serde(default, deserialize_with = "present")]
+    builtin: Option<String>,
+    #[serde(default, deserialize_with = "present")]
+    count: Option<u64>,
+    #[serde(default, deserialize_with = "present")]
+    spec: Option<String>,
+    #[serde(default, deserialize_with = "present")]
+    specs: Option<String>,
+}
+
+impl RawTemplate {
+    /// The keys given, in the order of the struct (for messages).
+    fn keys(&self) -> Vec<&'static str> {
+        let given = [
+            ("path", self.path.is_some()),
+            ("builtin", self.builtin.is_some()),
+            ("count", self.count.is_some()),
+            ("spec", self.spec.is_some()),
+            ("specs", self.specs.is_some()),
+        ];
+        given.into_iter().filter(|(_, g)| *g).map(|(k, _)| k).collect()
+    }
+}
+
+/// `"default"` or an object (`{"obj": FILE}` or `{"sample": ..., "write_mesh", "grade"}`).
+#[derive(Debug)]
+enum RawBody {
+    Default,
+    Object(RawBodyObject),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBodyObject {
+    #[serde(default, deserialize_with = "present")]
+    obj: Option<String>,
+    /// Checked by `gf_body::BodySampler::from_json`, which names its own paths.
+    #[serde(default, deserialize_with = "present")]
+    sample: Option<Value>,
+    #[serde(default, deserialize_with = "present")]
+    write_mesh: Option<bool>,
+    #[serde(default, deserialize_with = "present")]
+    grade: Option<bool>,
+}
+
+const BODY_EXPECTED: &str = "\"default\", {\"obj\": \"body.obj\"} or {\"sample\": \"population\" | {ranges}}";
+
+impl<'de> Deserialize<'de> for RawBody {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RawBody;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(BODY_EXPECTED)
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<RawBody, E> {
+                match s {
+                    "default" => Ok(RawBody::Default),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(s), &self)),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<RawBody, A::Error> {
+                // Through the same map access, so the paths of errors inside go on (`$.body.grade`).
+                RawBodyObject::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(RawBody::Object)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSample {
+    #[serde(default, deserialize_with = "present")]
+    intersection_test: Option<TestName>,
+    #[serde(default, deserialize_with = "present")]
+    max_attempts: Option<u64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+enum TestName {
+    #[serde(rename = "curve")]
+    Curve,
+    #[serde(rename = "control-polygon")]
+    ControlPolygon,
+}
+
+impl TestName {
+    fn as_str(self) -> &'static str {
+        match self {
+            TestName::Curve => "curve",
+            TestName::ControlPolygon => "control-polygon",
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBackoff {
+    #[serde(default, deserialize_with = "present")]
+    base: Option<f64>,
+    #[serde(default, deserialize_with = "present")]
+    max: Option<f64>,
+}
+
+/// A struct of the config that must be written as a JSON object: serde would also take a list of its fields
+/// in order (`"sample": []`, `"backoff_seconds": [1, 2]`), which the config never allowed.
+#[derive(Debug)]
+struct Object<T>(T);
+
+/// What a config object is, for "expected ..." in messages.
+trait Expecting {
+    const WHAT: &'static str;
+}
+
+impl<'de, T: Deserialize<'de> + Expecting> Deserialize<'de> for Object<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de> + Expecting> serde::de::Visitor<'de> for V<T> {
+            type Value = Object<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(T::WHAT)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Object<T>, A::Error> {
+                // Through the same map access, so the paths of errors inside go on (`$.sample.max_attempts`).
+                T::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Object)
+            }
+        }
+        d.deserialize_map(V(std::marker::PhantomData))
+    }
+}
+
+impl Expecting for RawConfig {
+    const WHAT: &'static str = "a dataset config object";
+}
+
+impl Expecting for RawTemplate {
+    const WHAT: &'static str = "{\"path\" or \"builtin\", \"count\"}, {\"spec\": FILE} or {\"specs\": DIR}";
+}
+
+impl Expecting for RawSample {
+    const WHAT: &'static str = "{\"intersection_test\", \"max_attempts\"}";
+}
+
+impl Expecting for RawBackoff {
+    const WHAT: &'static str = "{\"base\": s, \"max\": s}";
+}
+
+/// A key that is there must hold a value of its type: `null` is refused as it always was (serde would take
+/// it for a missing key). Missing keys are `None` through `#[serde(default)]`.
+fn present<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    T::deserialize(d).map(Some)
+}
+
+/// `$`, `$.templates[1].count`: the JSON path of a deserialisation error, as every message of ours spells it.
+fn json_path(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut out = String::from("$");
+    for s in path.iter() {
+        match s {
+            Segment::Seq { index } => out.push_str(&format!("[{index}]")),
+            Segment::Map { key } => {
+                out.push('.');
+                out.push_str(key);
+            }
+            Segment::Enum { variant } => {
+                out.push('.');
+                out.push_str(variant);
+            }
+            Segment::Unknown => out.push_str(".?"),
+        }
+    }
+    out
 }
 
 /// Check the settings section of a leased stage (`sim`, `scan` or `render`) as the stage code reads it; an
@@ -299,22 +488,11 @@ fn valid_chain(leased: &[Stage]) -> Vec<Stage> {
     [Stage::Drape, Stage::Scan, Stage::Render].into_iter().filter(|s| leased.contains(s)).collect()
 }
 
-fn uint(obj: &Map<String, Value>, key: &str, file: &str) -> Result<Option<u64>, FarmError> {
-    match obj.get(key) {
-        None => Ok(None),
-        Some(v) => {
-            v.as_u64().map(Some).ok_or_else(|| bad(file, &format!("$.{key}"), "expected a non-negative integer"))
-        }
-    }
-}
-
-fn number(v: Option<&Value>, path: &str, file: &str) -> Result<Option<f64>, FarmError> {
+/// Seconds: a finite, non-negative number.
+fn seconds(v: Option<f64>, path: &str, file: &str) -> Result<Option<f64>, FarmError> {
     match v {
-        None => Ok(None),
-        Some(v) => match v.as_f64() {
-            Some(x) if x.is_finite() && x >= 0.0 => Ok(Some(x)),
-            _ => Err(bad(file, path, "expected a non-negative number")),
-        },
+        Some(x) if !(x.is_finite() && x >= 0.0) => Err(bad(file, path, "expected a non-negative number")),
+        v => Ok(v),
     }
 }
 
@@ -331,12 +509,15 @@ pub fn template_from_text(
     Ok(templates::from_spec(name.to_owned(), file_name.to_owned(), origin.to_owned(), spec, !fixed)?)
 }
 
-fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<TemplateEntry>, FarmError> {
-    let list = match v {
-        Some(Value::Array(a)) if !a.is_empty() => a,
-        Some(Value::Array(_)) => return Err(bad(file, "$.templates", "empty list")),
+fn parse_templates(
+    list: Option<&[Object<RawTemplate>]>,
+    file: &str,
+    base: &Path,
+) -> Result<Vec<TemplateEntry>, FarmError> {
+    let list = match list {
+        Some([]) => return Err(bad(file, "$.templates", "empty list")),
+        Some(a) => a,
         None => return Err(bad(file, "$.templates", "missing (a list of {\"path\" or \"builtin\", \"count\"})")),
-        Some(_) => return Err(bad(file, "$.templates", "expected a list")),
     };
     let mut out: Vec<TemplateEntry> = Vec::new();
     let mut push = |entry: TemplateEntry, at: &str| -> Result<(), FarmError> {
@@ -352,13 +533,10 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
         out.push(TemplateEntry { garmentcode, ..entry });
         Ok(())
     };
-    for (i, t) in list.iter().enumerate() {
+    for (i, Object(t)) in list.iter().enumerate() {
         let at = format!("$.templates[{i}]");
-        let o = t.as_object().ok_or_else(|| {
-            bad(file, &at, "expected {\"path\" or \"builtin\", \"count\"}, {\"spec\": FILE} or {\"specs\": DIR}")
-        })?;
-        if o.contains_key("spec") || o.contains_key("specs") {
-            for (k, path) in fixed_specs(o, &at, file, base)?.into_iter().enumerate() {
+        if t.spec.is_some() || t.specs.is_some() {
+            for (k, path) in fixed_specs(t, &at, file, base)?.into_iter().enumerate() {
                 let text =
                     std::fs::read_to_string(&path).map_err(|e| bad(file, &at, format!("{}: {e}", path.display())))?;
                 let origin = path.display().to_string();
@@ -366,23 +544,18 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
                     gf_pattern::load_spec_str(&text).map_err(|e| bad(file, &at, format!("{origin}: {e}")))?;
                 let name = gf_pattern::spec_name(&path, &spec);
                 let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                let at = if o.contains_key("specs") { format!("{at}.specs ({k}: {origin})") } else { at.clone() };
+                let at = if t.specs.is_some() { format!("{at}.specs ({k}: {origin})") } else { at.clone() };
                 push(TemplateEntry { name, file_name, text, count: 1, origin, fixed: true, garmentcode: false }, &at)?;
             }
             continue;
         }
-        if let Some(k) = o.keys().find(|k| !["path", "builtin", "count"].contains(&k.as_str())) {
-            return Err(bad(file, &format!("{at}.{k}"), "unknown key (known: path, builtin, count; or spec, specs)"));
-        }
-        let count = match o.get("count") {
+        let count = match t.count {
             None => DEFAULT_COUNT,
-            Some(c) => c
-                .as_u64()
-                .filter(|c| *c >= 1)
-                .ok_or_else(|| bad(file, &format!("{at}.count"), "expected a positive integer"))?,
+            Some(c) if c >= 1 => c,
+            Some(_) => return Err(bad(file, &format!("{at}.count"), "expected a positive integer")),
         };
-        let (name, file_name, origin, text) = match (o.get("path"), o.get("builtin")) {
-            (Some(Value::String(p)), None) => {
+        let (name, file_name, origin, text) = match (&t.path, &t.builtin) {
+            (Some(p), None) => {
                 let path = base.join(p);
                 let text = std::fs::read_to_string(&path)
                     .map_err(|e| bad(file, &format!("{at}.path"), format!("{}: {e}", path.display())))?;
@@ -390,7 +563,7 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
                 let fname = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| name.clone());
                 (name, fname, path.display().to_string(), text)
             }
-            (None, Some(Value::String(b))) => {
+            (None, Some(b)) => {
                 let (f, text) = templates::BUILTIN_TEMPLATES
                     .iter()
                     .find(|(f, _)| f.trim_end_matches(".json") == b)
@@ -414,13 +587,13 @@ fn parse_templates(v: Option<&Value>, file: &str, base: &Path) -> Result<Vec<Tem
 
 /// The spec files of a `{"spec": FILE}` entry, or of `{"specs": DIR}`: every `*specification.json` in DIR
 /// and in its sub-folders one level down (GarmentCode's and the 2021 layout), sorted by path.
-fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Result<Vec<PathBuf>, FarmError> {
-    if let Some(k) = o.keys().find(|k| !["spec", "specs"].contains(&k.as_str())) {
+fn fixed_specs(t: &RawTemplate, at: &str, file: &str, base: &Path) -> Result<Vec<PathBuf>, FarmError> {
+    if let Some(k) = t.keys().into_iter().find(|k| !["spec", "specs"].contains(k)) {
         return Err(bad(file, &format!("{at}.{k}"), "unknown key beside spec/specs (a spec is one garment: no count)"));
     }
-    match (o.get("spec"), o.get("specs")) {
-        (Some(Value::String(p)), None) => Ok(vec![base.join(p)]),
-        (None, Some(Value::String(d))) => {
+    match (&t.spec, &t.specs) {
+        (Some(p), None) => Ok(vec![base.join(p)]),
+        (None, Some(d)) => {
             let dir = base.join(d);
             let list = |d: &Path| -> Result<Vec<PathBuf>, FarmError> {
                 let rd = std::fs::read_dir(d)
@@ -450,12 +623,14 @@ fn fixed_specs(o: &Map<String, Value>, at: &str, file: &str, base: &Path) -> Res
     }
 }
 
-fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, FarmError> {
-    match v {
-        None => Ok(BodySpec::Default),
-        Some(Value::String(s)) if s == "default" => Ok(BodySpec::Default),
-        Some(Value::Object(o)) if o.len() == 1 && o.get("obj").is_some_and(Value::is_string) => {
-            let p = base.join(o["obj"].as_str().unwrap_or_default());
+fn parse_body(v: Option<&RawBody>, file: &str, base: &Path) -> Result<BodySpec, FarmError> {
+    let o = match v {
+        None | Some(RawBody::Default) => return Ok(BodySpec::Default),
+        Some(RawBody::Object(o)) => o,
+    };
+    match o {
+        RawBodyObject { obj: Some(obj), sample: None, write_mesh: None, grade: None } => {
+            let p = base.join(obj);
             let bytes = std::fs::read(&p).map_err(|e| bad(file, "$.body.obj", format!("{}: {e}", p.display())))?;
             gf_body::load_obj(&p).map_err(|e| bad(file, "$.body.obj", format!("{}: {e}", p.display())))?;
             let file_name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -463,40 +638,26 @@ fn parse_body(v: Option<&Value>, file: &str, base: &Path) -> Result<BodySpec, Fa
             let path = std::fs::canonicalize(&p).unwrap_or(p);
             Ok(BodySpec::Obj { file_name, path, sha256 })
         }
-        Some(Value::Object(o)) if o.contains_key("sample") => {
-            if let Some(k) = o.keys().find(|k| !["sample", "write_mesh", "grade"].contains(&k.as_str())) {
-                return Err(bad(file, &format!("$.body.{k}"), "unknown key (known: sample, write_mesh, grade)"));
-            }
-            gf_body::BodySampler::from_json(&o["sample"])
+        RawBodyObject { obj: None, sample: Some(sample), write_mesh, grade } => {
+            gf_body::BodySampler::from_json(sample)
                 .map_err(|(path, msg)| bad(file, &format!("$.body.sample{path}"), msg))?;
-            let flag = |k: &str| match o.get(k) {
-                None => Ok(false),
-                Some(Value::Bool(b)) => Ok(*b),
-                Some(_) => Err(bad(file, &format!("$.body.{k}"), "expected true or false")),
-            };
-            Ok(BodySpec::Sample { sample: o["sample"].clone(), write_mesh: flag("write_mesh")?, grade: flag("grade")? })
+            Ok(BodySpec::Sample {
+                sample: sample.clone(),
+                write_mesh: write_mesh.unwrap_or(false),
+                grade: grade.unwrap_or(false),
+            })
         }
-        Some(_) => Err(bad(
-            file,
-            "$.body",
-            "expected \"default\", {\"obj\": \"body.obj\"} or {\"sample\": \"population\" | {ranges}}",
-        )),
+        _ => Err(bad(file, "$.body", format!("expected {BODY_EXPECTED}"))),
     }
 }
 
-fn parse_stages(v: Option<&Value>, file: &str) -> Result<Vec<Stage>, FarmError> {
-    let list = match v {
-        None => return Ok(vec![Stage::Sample]),
-        Some(Value::Array(a)) => a,
-        Some(_) => return Err(bad(file, "$.stages", "expected a list of stage names")),
+fn parse_stages(list: Option<&[String]>, file: &str) -> Result<Vec<Stage>, FarmError> {
+    let Some(list) = list else {
+        return Ok(vec![Stage::Sample]);
     };
     let mut stages = Vec::new();
     for (i, s) in list.iter().enumerate() {
-        let st: Stage = s
-            .as_str()
-            .ok_or_else(|| bad(file, &format!("$.stages[{i}]"), "expected a stage name"))?
-            .parse()
-            .map_err(|e| bad(file, &format!("$.stages[{i}]"), e))?;
+        let st: Stage = s.parse().map_err(|e| bad(file, &format!("$.stages[{i}]"), e))?;
         if stages.contains(&st) {
             return Err(bad(file, &format!("$.stages[{i}]"), format!("`{st}` listed twice")));
         }
@@ -512,46 +673,6 @@ fn parse_stages(v: Option<&Value>, file: &str) -> Result<Vec<Stage>, FarmError> 
         }
     }
     Ok(stages)
-}
-
-fn parse_sample(v: Option<&Value>, file: &str) -> Result<(String, u32), FarmError> {
-    let mut test = "curve".to_owned();
-    let mut max = gf_pattern::sample::DEFAULT_MAX_ATTEMPTS;
-    match v {
-        None => {}
-        Some(Value::Object(o)) => {
-            for (k, x) in o {
-                match k.as_str() {
-                    "intersection_test" => match x.as_str() {
-                        Some(t @ ("curve" | "control-polygon")) => test = t.to_owned(),
-                        _ => {
-                            return Err(bad(
-                                file,
-                                "$.sample.intersection_test",
-                                "expected \"curve\" or \"control-polygon\"",
-                            ))
-                        }
-                    },
-                    "max_attempts" => {
-                        max = x
-                            .as_u64()
-                            .filter(|n| (1..=100_000).contains(n))
-                            .ok_or_else(|| bad(file, "$.sample.max_attempts", "expected 1 to 100000"))?
-                            as u32
-                    }
-                    _ => {
-                        return Err(bad(
-                            file,
-                            &format!("$.sample.{k}"),
-                            "unknown key (known: intersection_test, max_attempts)",
-                        ))
-                    }
-                }
-            }
-        }
-        Some(_) => return Err(bad(file, "$.sample", "expected a JSON object")),
-    }
-    Ok((test, max))
 }
 
 pub fn hex(b: &[u8]) -> String {
@@ -579,6 +700,130 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("needs `drape`"), "{e}");
+    }
+
+    /// The message of refusing `v` as `c.json`.
+    fn refusal(v: Value) -> String {
+        match RunConfig::from_value(&v, "c.json", Path::new(".")) {
+            Ok(_) => panic!("accepted {v}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_the_file_and_their_json_path() {
+        let tee = || json!({"builtin": "tee_basic", "count": 1});
+        let with = |key: &str, value: Value| {
+            let mut c = json!({"templates": [tee()]});
+            c[key] = value;
+            c
+        };
+        let cases: Vec<(Value, &str)> = vec![
+            (
+                json!({"templates": [tee(), {"builtin": "tee_basic", "count": 0}]}),
+                "$.templates[1].count: expected a positive",
+            ),
+            (
+                json!({"templates": [tee(), {"builtin": "tee_basic", "count": "2"}]}),
+                "$.templates[1].count: invalid type: string",
+            ),
+            (
+                json!({"templates": [tee(), {"builtin": "tee_basic", "count": null}]}),
+                "$.templates[1].count: invalid type: null",
+            ),
+            (json!({"templates": [{"path": 5}]}), "$.templates[0].path: invalid type: integer `5`, expected a string"),
+            (
+                json!({"templates": [{"builtin": "tee_basic", "colour": 1}]}),
+                "$.templates[0].colour: unknown field `colour`",
+            ),
+            (
+                json!({"templates": ["tee_basic"]}),
+                "$.templates[0]: invalid type: string \"tee_basic\", expected {\"path\"",
+            ),
+            (
+                json!({"templates": [{"builtin": "tee_basic", "path": "t.json"}]}),
+                "$.templates[0]: expected exactly one of",
+            ),
+            (
+                json!({"templates": [{"spec": "a.json", "count": 2}]}),
+                "$.templates[0].count: unknown key beside spec/specs",
+            ),
+            (json!({"templates": {"builtin": "tee_basic"}}), "$.templates: invalid type: map, expected a sequence"),
+            (json!({"templates": []}), "$.templates: empty list"),
+            (json!({"seed": 1}), "$.templates: missing"),
+            (with("seed", json!(-1)), "$.seed: invalid value: integer `-1`, expected u64"),
+            (with("seed", json!(1.5)), "$.seed: invalid type: floating point `1.5`, expected u64"),
+            (with("name", json!(7)), "$.name: invalid type: integer `7`, expected a string"),
+            (with("name", json!("a/b")), "$.name:"),
+            (with("body", json!("ours")), "$.body: invalid value: string \"ours\", expected \"default\""),
+            (with("body", json!(3)), "$.body: invalid type: integer `3`, expected \"default\""),
+            (with("body", json!({"obj": "b.obj", "grade": true})), "$.body: expected \"default\""),
+            (
+                with("body", json!({"sample": "population", "grade": "yes"})),
+                "$.body.grade: invalid type: string \"yes\", expected a boolean",
+            ),
+            (with("body", json!({"sample": "population", "height": 1})), "$.body.height: unknown field `height`"),
+            (with("stages", json!(["drape", "paint"])), "$.stages[1]:"),
+            (with("stages", json!(["drape", 2])), "$.stages[1]: invalid type: integer `2`, expected a string"),
+            (with("stages", json!(["drape", "drape"])), "$.stages[1]: `drape` listed twice"),
+            (with("stages", json!("drape")), "$.stages: invalid type: string \"drape\", expected a sequence"),
+            (
+                with("sample", json!({"intersection_test": "edges"})),
+                "$.sample.intersection_test: unknown variant `edges`",
+            ),
+            (with("sample", json!({"max_attempts": 0})), "$.sample.max_attempts: expected 1 to 100000"),
+            (with("sample", json!({"retries": 3})), "$.sample.retries: unknown field `retries`"),
+            (with("sample", json!([])), "$.sample: invalid type: sequence"),
+            (with("sim", json!(null)), "$.sim: invalid type: null, expected a map"),
+            (with("scan", json!([1])), "$.scan: invalid type: sequence, expected a map"),
+            (with("max_attempts", json!(0)), "$.max_attempts: expected 1 to 1000"),
+            (with("lease_seconds", json!(0.1)), "$.lease_seconds: expected 0.2 to 86400 seconds"),
+            (with("lease_seconds", json!("60")), "$.lease_seconds: invalid type: string \"60\", expected f64"),
+            (with("backoff_seconds", json!({"base": -1})), "$.backoff_seconds.base: expected a non-negative number"),
+            (with("backoff_seconds", json!({"base": 5, "max": 1})), "$.backoff_seconds: max is below base"),
+            (with("backoff_seconds", json!({"base": 1, "cap": 3})), "$.backoff_seconds.cap: unknown field `cap`"),
+            (
+                with("backoff_seconds", json!(3)),
+                "$.backoff_seconds: invalid type: integer `3`, expected {\"base\": s, \"max\": s}",
+            ),
+            (with("colour", json!("red")), "$.colour: unknown field `colour`"),
+            (json!([1]), "$: invalid type: sequence, expected a dataset config object"),
+        ];
+        for (v, want) in cases {
+            let e = refusal(v.clone());
+            assert!(e.starts_with("c.json: ") && e.contains(want), "{v}: got `{e}`, want `{want}`");
+        }
+    }
+
+    #[test]
+    fn every_key_at_its_kind_of_value_is_accepted() {
+        let v = json!({
+            "name": "ds", "seed": 7,
+            "templates": [{"builtin": "tee_basic", "count": 2}, {"builtin": "skirt_flared"}],
+            "body": {"sample": "population", "write_mesh": true, "grade": false},
+            "stages": ["render", "drape", "sample"],
+            "sample": {"intersection_test": "control-polygon", "max_attempts": 9},
+            "sim": {"resolution_cm": 3.0}, "scan": {"rays": 12}, "render": {"size": 64},
+            "max_attempts": 3, "lease_seconds": 2, "backoff_seconds": {"base": 0.5, "max": 4}
+        });
+        let c = RunConfig::from_value(&v, "c.json", Path::new(".")).unwrap();
+        assert_eq!((c.name.as_deref(), c.seed, c.templates.len()), (Some("ds"), 7, 2));
+        assert_eq!((c.templates[0].count, c.templates[1].count), (2, DEFAULT_COUNT));
+        assert_eq!(c.stages, vec![Stage::Sample, Stage::Drape, Stage::Render]);
+        assert!(matches!(c.body, BodySpec::Sample { write_mesh: true, grade: false, .. }));
+        assert_eq!((c.test(), c.sample_max_attempts), (IntersectionTest::ControlPolygon, 9));
+        assert_eq!((c.max_attempts, c.lease_ms, c.backoff_base_ms, c.backoff_max_ms), (3, 2000, 500, 4000));
+        assert_eq!((c.sim["resolution_cm"].as_f64(), c.render["size"].as_u64()), (Some(3.0), Some(64)));
+        // The shortest config, and the default body by name.
+        let c = RunConfig::from_value(
+            &json!({"templates": [{"builtin": "tee_basic"}], "body": "default"}),
+            "c",
+            Path::new("."),
+        )
+        .unwrap();
+        assert_eq!((c.seed, &c.body, c.test()), (1, &BodySpec::Default, IntersectionTest::Curve));
+        assert_eq!((c.max_attempts, c.lease_ms, c.backoff_base_ms, c.backoff_max_ms), (5, 60_000, 1000, 300_000));
+        assert_eq!((&c.sim, &c.scan), (&json!({}), &json!({})));
     }
 
     #[test]
