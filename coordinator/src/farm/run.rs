@@ -275,7 +275,7 @@ async fn drive(
     };
     coord.stop().await;
     if interrupted {
-        return Err(FarmError::other(format!("interrupted; run the same command again to resume where it stopped")));
+        return Err(FarmError::other("interrupted; run the same command again to resume where it stopped"));
     }
     match worker_result {
         Some(Ok(Err(e))) if !farm.is_complete() => Err(FarmError::other(format!("local worker: {e}"))),
