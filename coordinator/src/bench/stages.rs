@@ -2,6 +2,7 @@
 //! renders, in memory (files are a few milliseconds more), on synthetic skirts of 10k and 40k faces around
 //! the body and on any draped garments given, with 1 and 2 threads. Never asserted in tests.
 
+use super::pool;
 use crate::cli::BenchStageArgs;
 use crate::CommandError;
 use gf_geom::math::Vec3;
@@ -51,13 +52,6 @@ pub fn synthetic_skirt(body: &Body, faces: u32) -> TriMesh {
         }
     }
     m
-}
-
-fn pool(threads: usize) -> Result<rayon::ThreadPool, CommandError> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| CommandError::Other(anyhow::anyhow!("thread pool: {e}")))
 }
 
 /// Median seconds of `repeat` runs of `f` on `threads` threads, and what the last run said.
