@@ -4,7 +4,7 @@ use super::StageError;
 use gf_mesh::{assemble, AssemblyOptions, Garment};
 use std::path::Path;
 
-/// Load a spec for a stage command: errors name the file (exit code 2).
+/// Load a spec for a stage: errors name the file (input errors).
 pub fn load_spec(path: &Path) -> Result<(String, gf_pattern::Spec), StageError> {
     let (spec, _) = gf_pattern::load_spec_file(path)?;
     Ok((gf_pattern::spec_name(path, &spec), spec))
