@@ -271,6 +271,8 @@ fn stress_in(args: &BenchCrashArgs, dir: &Path, children: &mut Vec<Child>) -> Re
                 .arg(format!("stress-{w}"))
                 .arg("--scratch")
                 .arg(dir.join(format!("scratch-{w}")))
+                // The acknowledged completions checked below are debug lines of the worker.
+                .env("RUST_LOG", "info,gf_worker=debug")
                 .stdout(Stdio::null())
                 .stderr(log_file(dir, &name)?)
                 .spawn()
