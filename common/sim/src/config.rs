@@ -83,7 +83,17 @@ pub struct Thresholds {
     /// as placed, or that lie on the floor having fallen more than `slid_drop_cm` onto it.
     pub slid_fraction: f64,
     pub slid_drop_cm: f64,
+    /// `slid_off` too: the garment's area centroid came down more than this from where the spec placed it
+    /// (a bodice that slid to the hips while the hem stayed above the placed hem line), or more than
+    /// `slid_centroid_drop_below_body_cm` while some of it hangs more than [`SLID_BELOW_BODY_CM`] below the
+    /// body's lowest point (a garment falling past the feet with no floor). The independent checker's
+    /// `--spec` rule, with its numbers.
+    pub slid_centroid_drop_cm: f64,
+    pub slid_centroid_drop_below_body_cm: f64,
 }
+
+/// How far below the body's lowest point (cm) cloth hangs in the second centroid rule of `slid_off`.
+pub const SLID_BELOW_BODY_CM: f64 = 5.0;
 
 impl Default for Thresholds {
     fn default() -> Self {
@@ -97,6 +107,8 @@ impl Default for Thresholds {
             seam_stretch: 5.0,
             slid_fraction: 0.2,
             slid_drop_cm: 20.0,
+            slid_centroid_drop_cm: 40.0,
+            slid_centroid_drop_below_body_cm: 30.0,
         }
     }
 }

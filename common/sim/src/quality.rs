@@ -2,7 +2,7 @@
 //! is a named flag with the value that tripped it, recorded as data.
 
 use crate::body_collider::MeshCollider;
-use crate::config::{SimConfig, Thresholds};
+use crate::config::{SimConfig, Thresholds, SLID_BELOW_BODY_CM};
 use crate::drape::Drape;
 use crate::math::Vec3;
 use gf_geom::{edges_crossing_mesh, edges_crossing_mesh_where, self_intersection_hits, Bvh};
@@ -27,6 +27,8 @@ pub struct Measures {
     pub deepest_cm: f64,
     pub self_hits: usize,
     pub slid_fraction: f64,
+    /// How far (cm) the garment's area centroid came down from where it was placed.
+    pub centroid_drop_cm: f64,
     /// Largest length / rest length of a cloth edge touching a seam.
     pub seam_max_stretch: f64,
     /// Where the contact measures found something (not written to stats files).
@@ -175,23 +177,66 @@ pub fn check(
     for f in contact_failures(&m, th) {
         fail(f.reason, f.measure, f.value, f.threshold);
     }
-    // Slid off: nodes that ended far below the lowest point of the garment as placed (the 2021 rule), or,
-    // on a floor, that fell onto it from higher than that: long garments cannot fall far below their lowest
-    // point once the body stands on a floor, but what slid off lies on it. Every node the 2021 rule counts
-    // is counted here too.
-    let start_low = d.start_positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-    let on_floor = |p: &Vec3| body.floor().is_some_and(|f| p.y < f + FLOOR_BAND_CM);
-    let slid = d
-        .positions
-        .iter()
-        .zip(&d.start_positions)
-        .filter(|(p, s)| p.y < start_low - th.slid_drop_cm || (on_floor(p) && s.y - p.y > th.slid_drop_cm))
-        .count();
-    m.slid_fraction = slid as f64 / d.positions.len().max(1) as f64;
-    if m.slid_fraction > th.slid_fraction {
-        fail("slid_off", "slid_fraction", m.slid_fraction, th.slid_fraction);
+    let body_low = body.bvh().mesh().positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    if let Some(f) = slid_off(&d.start_positions, &d.positions, &tris, body.floor(), body_low, th, &mut m) {
+        fail(f.reason, f.measure, f.value, f.threshold);
     }
     (m, fails)
+}
+
+/// The `slid_off` rule on nodes placed at `start` that ended at `end` (triangles `tris`), on a body whose
+/// lowest point is `body_low`, standing on `floor` if any. Slid off are: nodes that ended far below the
+/// lowest point of the garment as placed (the 2021 rule), or, on a floor, that fell onto it from higher than
+/// that (long garments cannot fall far below their lowest point once the body stands on a floor, but what
+/// slid off lies on it; every node the 2021 rule counts is counted here too); and a garment whose area
+/// centroid came down far from where it was placed (a bodice that slid to the hips while the hem stayed
+/// above the placed hem line counts no node), or less far while hanging below the body.
+fn slid_off(
+    start: &[Vec3],
+    end: &[Vec3],
+    tris: &[[u32; 3]],
+    floor: Option<f64>,
+    body_low: f64,
+    th: &Thresholds,
+    m: &mut Measures,
+) -> Option<Failure> {
+    let start_low = start.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    let on_floor = |p: &Vec3| floor.is_some_and(|f| p.y < f + FLOOR_BAND_CM);
+    let slid = end
+        .iter()
+        .zip(start)
+        .filter(|(p, s)| p.y < start_low - th.slid_drop_cm || (on_floor(p) && s.y - p.y > th.slid_drop_cm))
+        .count();
+    m.slid_fraction = slid as f64 / end.len().max(1) as f64;
+    m.centroid_drop_cm = area_centroid(start, start, tris).y - area_centroid(end, start, tris).y;
+    let below_body = end.iter().any(|p| p.y < body_low - SLID_BELOW_BODY_CM);
+    let failure = |measure, value, threshold| Some(Failure { reason: "slid_off", measure, value, threshold });
+    if m.slid_fraction > th.slid_fraction {
+        failure("slid_fraction", m.slid_fraction, th.slid_fraction)
+    } else if m.centroid_drop_cm > th.slid_centroid_drop_cm {
+        failure("centroid_drop_cm", m.centroid_drop_cm, th.slid_centroid_drop_cm)
+    } else if below_body && m.centroid_drop_cm > th.slid_centroid_drop_below_body_cm {
+        failure("centroid_drop_cm", m.centroid_drop_cm, th.slid_centroid_drop_below_body_cm)
+    } else {
+        None
+    }
+}
+
+/// The centroid of the triangles `tris` at `x`, each weighted by its area at `placed` (the flat panels as
+/// the spec placed them: the weights do not change as the cloth folds). The origin for a garment of no area.
+fn area_centroid(x: &[Vec3], placed: &[Vec3], tris: &[[u32; 3]]) -> Vec3 {
+    let (mut sum, mut area) = (Vec3::ZERO, 0.0);
+    for t in tris {
+        let [a, b, c] = t.map(|k| placed[k as usize]);
+        let w = 0.5 * (b - a).cross(c - a).length();
+        sum += t.iter().map(|&k| x[k as usize]).sum::<Vec3>() * (w / 3.0);
+        area += w;
+    }
+    if area > 0.0 {
+        sum / area
+    } else {
+        Vec3::ZERO
+    }
 }
 
 /// Largest stretch (3D length over pattern length) of the edges of triangles that touch a seam.
@@ -237,6 +282,48 @@ mod tests {
             [1, 6, 5],
         ];
         (positions, tris)
+    }
+
+    /// A sheet 40 cm wide and 10 (rows - 1) cm tall, 2 triangles per 10 cm cell, in the plane z = 0 with
+    /// its top at `top`.
+    fn sheet(top: f64, rows: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let n = 5;
+        let x = (0..n * rows).map(|k| Vec3::new((k % n) as f64 * 10.0, top - (k / n) as f64 * 10.0, 0.0)).collect();
+        let mut t = Vec::new();
+        for r in 0..rows as u32 - 1 {
+            for c in 0..n as u32 - 1 {
+                let k = r * n as u32 + c;
+                t.push([k, k + 1, k + n as u32]);
+                t.push([k + 1, k + n as u32 + 1, k + n as u32]);
+            }
+        }
+        (x, t)
+    }
+
+    #[test]
+    fn slid_off_catches_a_centroid_that_came_down_far_and_nothing_that_hangs_where_placed() {
+        let th = Thresholds::default();
+        let check = |start: &[Vec3], end: &[Vec3], t: &[[u32; 3]], body_low: f64| {
+            let mut m = Measures::default();
+            (slid_off(start, end, t, None, body_low, &th, &mut m).map(|f| (f.measure, f.threshold)), m)
+        };
+        // A 40 cm sheet (hem at 60, centroid at 80) settled 10 cm lower: clean, and the drop is measured.
+        let (start, t) = sheet(100.0, 5);
+        let (f, m) = check(&start, &sheet(90.0, 5).0, &t, 0.0);
+        assert!(f.is_none() && (m.centroid_drop_cm - 10.0).abs() < 1e-12 && m.slid_fraction == 0.0, "{m:?}");
+        // 45 cm lower, the hem 45 cm down: the node rule.
+        assert_eq!(check(&start, &sheet(55.0, 5).0, &t, -100.0).0, Some(("slid_fraction", 0.2)));
+        // A 100 cm dress (hem at 0, centroid at 50) whose top slid down to the hem line, crumpled into
+        // [-19, -5]: no node is 20 cm below the placed hem, but the centroid came down 62 cm.
+        let (start, t) = sheet(100.0, 11);
+        let crumpled: Vec<Vec3> = start.iter().map(|p| Vec3::new(p.x, -19.0 + 0.14 * p.y, p.z + 0.1 * p.y)).collect();
+        let (f, m) = check(&start, &crumpled, &t, -100.0);
+        assert_eq!(f, Some(("centroid_drop_cm", 40.0)), "{m:?}");
+        assert_eq!(m.slid_fraction, 0.0);
+        // Come down 35 cm: clean over a body reaching lower, slid off when cloth hangs 5 cm below the body.
+        let lower: Vec<Vec3> = start.iter().map(|p| *p - Vec3::new(0.0, 35.0, 0.0)).collect();
+        assert!(check(&start, &lower, &t, -100.0).0.is_none());
+        assert_eq!(check(&start, &lower, &t, -20.0).0, Some(("centroid_drop_cm", 30.0)));
     }
 
     #[test]
