@@ -168,6 +168,9 @@ pub struct BenchDispatchArgs {
     /// Task store engine.
     #[arg(long, value_enum, default_value_t)]
     pub engine: EngineArg,
+    /// Complete and lease in two calls (`Complete`, then `Lease`) instead of one `CompleteAndLease`.
+    #[arg(long)]
+    pub separate_calls: bool,
 }
 
 #[derive(Debug, Args)]

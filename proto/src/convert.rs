@@ -102,6 +102,25 @@ impl TryFrom<pb::CompleteRequest> for Completion {
     }
 }
 
+/// A completion and the next lease, for one worker: both parts checked as on their own, and the worker ids
+/// must agree (the lease is taken for the worker whose attempt is delivered).
+impl TryFrom<pb::CompleteAndLeaseRequest> for (Completion, LeaseRequest) {
+    type Error = Error;
+    fn try_from(r: pb::CompleteAndLeaseRequest) -> Result<Self, Error> {
+        let c = r.complete.ok_or_else(|| invalid("complete", "missing"))?;
+        let c = Completion::try_from(c).map_err(|e| prefix("complete", e))?;
+        let l = r.lease.ok_or_else(|| invalid("lease", "missing"))?;
+        let l = LeaseRequest::try_from(l).map_err(|e| prefix("lease", e))?;
+        if l.worker != c.worker {
+            return Err(invalid(
+                "lease.worker_id",
+                format!("`{}` is not the completing worker `{}`", l.worker, c.worker),
+            ));
+        }
+        Ok((c, l))
+    }
+}
+
 fn prefix(field: &str, e: Error) -> Error {
     match e {
         Error::InvalidArgument(m) => Error::InvalidArgument(format!("{field}.{m}")),
@@ -312,6 +331,48 @@ mod tests {
         let mut bad = ok;
         bad.worker_id = "w/1".into();
         assert!(Completion::try_from(bad).is_err());
+    }
+
+    #[test]
+    fn fused_requests_are_checked_part_by_part() {
+        let complete = pb::CompleteRequest {
+            task: tref("tee_A", "drape", 1),
+            worker_id: "w1".into(),
+            artifacts: Vec::new(),
+            stats_json: String::new(),
+        };
+        let lease = pb::LeaseRequest { worker_id: "w1".into(), stages: vec!["drape".into()], wait_ms: 0 };
+        let ok = pb::CompleteAndLeaseRequest { complete: Some(complete.clone()), lease: Some(lease.clone()) };
+        let (c, l) = <(Completion, LeaseRequest)>::try_from(ok.clone()).unwrap();
+        assert_eq!((c.worker.as_str(), l.stages.as_slice()), ("w1", &[Stage::Drape][..]));
+        let cases = [
+            (pb::CompleteAndLeaseRequest { complete: None, ..ok.clone() }, "complete: missing"),
+            (pb::CompleteAndLeaseRequest { lease: None, ..ok.clone() }, "lease: missing"),
+            (
+                pb::CompleteAndLeaseRequest {
+                    lease: Some(pb::LeaseRequest { worker_id: "w2".into(), ..lease.clone() }),
+                    ..ok.clone()
+                },
+                "lease.worker_id",
+            ),
+            (
+                pb::CompleteAndLeaseRequest { lease: Some(pb::LeaseRequest { stages: vec![], ..lease }), ..ok.clone() },
+                "lease.stages",
+            ),
+            (
+                pb::CompleteAndLeaseRequest {
+                    complete: Some(pb::CompleteRequest { task: tref("tee_A", "drape", 0), ..complete }),
+                    ..ok
+                },
+                "complete.task.attempt",
+            ),
+        ];
+        for (req, field) in cases {
+            match <(Completion, LeaseRequest)>::try_from(req) {
+                Err(Error::InvalidArgument(m)) => assert!(m.starts_with(field), "{m}"),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
     }
 
     #[test]

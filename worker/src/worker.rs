@@ -228,18 +228,37 @@ pub async fn run_worker(
     }
 }
 
+fn lease_request(ctx: &Ctx, wait: Duration) -> pb::LeaseRequest {
+    pb::LeaseRequest {
+        worker_id: ctx.opts.worker_id.clone(),
+        stages: ctx.stages.iter().map(|s| s.as_str().to_owned()).collect(),
+        wait_ms: wait.as_millis().min(u32::MAX as u128) as u32,
+    }
+}
+
 async fn slot_loop(ctx: Arc<Ctx>, mut client: FarmClient, slot: usize) -> Result<(), WorkerError> {
     let mut failures = 0u32;
     let mut unreachable_since: Option<Instant> = None;
+    // The task the last completion leased along with it (`CompleteAndLease`).
+    let mut next: Option<LeasedTask> = None;
     loop {
+        if let Some(task) = next.take() {
+            if ctx.shutdown.is_stopped() {
+                // Leased as the stop came: give it back at once, whatever the stop mode (no new work).
+                ctx.dropped.fetch_add(1, Ordering::Relaxed);
+                let gone = StageFailure { class: FailureClass::Abandoned, message: "worker shutting down".into() };
+                if let Err(s) = send_fail(&ctx, &client, &task.at, gone).await {
+                    warn!(task = %task.at.task, code = ?s.code(), error = %s.message(), "could not give a lease back");
+                }
+                return Ok(());
+            }
+            next = run_task(&ctx, &mut client, task, slot).await;
+            continue;
+        }
         if ctx.shutdown.is_stopped() || ctx.done.load(Ordering::Relaxed) {
             return Ok(());
         }
-        let req = pb::LeaseRequest {
-            worker_id: ctx.opts.worker_id.clone(),
-            stages: ctx.stages.iter().map(|s| s.as_str().to_owned()).collect(),
-            wait_ms: ctx.opts.poll_wait.as_millis().min(u32::MAX as u128) as u32,
-        };
+        let req = lease_request(&ctx, ctx.opts.poll_wait);
         let mut call = tonic::Request::new(req);
         call.set_timeout(ctx.opts.poll_wait + Duration::from_secs(15));
         let resp = tokio::select! {
@@ -253,7 +272,7 @@ async fn slot_loop(ctx: Arc<Ctx>, mut client: FarmClient, slot: usize) -> Result
                 let r = r.into_inner();
                 match r.task {
                     Some(t) => match LeasedTask::try_from(t) {
-                        Ok(task) => run_task(&ctx, &mut client, task, slot).await,
+                        Ok(task) => next = run_task(&ctx, &mut client, task, slot).await,
                         Err(e) => warn!(error = %e, "coordinator sent an invalid task; ignored"),
                     },
                     None if r.run_complete && ctx.opts.exit_when_done => {
@@ -310,7 +329,8 @@ enum Outcome {
     Abandon,
 }
 
-async fn run_task(ctx: &Arc<Ctx>, client: &mut FarmClient, task: LeasedTask, slot: usize) {
+/// Run one leased task to its end; returns the task leased with its completion, if any.
+async fn run_task(ctx: &Arc<Ctx>, client: &mut FarmClient, task: LeasedTask, slot: usize) -> Option<LeasedTask> {
     let at = task.at.clone();
     let span = info_span!("task", task = %at.task, stage = %at.task.stage, attempt = at.attempt.0, worker = %ctx.opts.worker_id, slot);
     async {
@@ -320,14 +340,16 @@ async fn run_task(ctx: &Arc<Ctx>, client: &mut FarmClient, task: LeasedTask, slo
         let result = run_task_in(ctx, client, &task, &dir).await;
         let _ = std::fs::remove_dir_all(&dir);
         match result {
-            Ok(()) => {}
+            Ok(next) => next,
             Err(s) if s.code() == Code::FailedPrecondition => {
                 ctx.dropped.fetch_add(1, Ordering::Relaxed);
                 warn!(error = %s.message(), "lease lost: attempt rejected as stale");
+                None
             }
             Err(s) => {
                 ctx.failed.fetch_add(1, Ordering::Relaxed);
                 warn!(code = ?s.code(), error = %s.message(), "task could not be delivered");
+                None
             }
         }
     }
@@ -340,7 +362,7 @@ async fn run_task_in(
     client: &mut FarmClient,
     task: &LeasedTask,
     dir: &Path,
-) -> Result<(), tonic::Status> {
+) -> Result<Option<LeasedTask>, tonic::Status> {
     let at = &task.at;
     let io = |e: std::io::Error| tonic::Status::internal(format!("{}: {e}", dir.display()));
     let (in_dir, out_dir) = (dir.join("in"), dir.join("out"));
@@ -405,12 +427,12 @@ async fn run_task_in(
                 StageFailure { class: FailureClass::Abandoned, message: "worker shutting down".into() },
             )
             .await
-            .map(|_| ())
+            .map(|_| None)
         }
         Outcome::Ran(Err(f)) => {
             warn!(class = f.class.as_str(), error = %f.message, "stage failed");
             ctx.failed.fetch_add(1, Ordering::Relaxed);
-            send_fail(ctx, client, at, f).await.map(|_| ())
+            send_fail(ctx, client, at, f).await.map(|_| None)
         }
         Outcome::Ran(Ok(out)) => deliver(ctx, client, at, &out_dir, out, seconds).await,
     };
@@ -441,7 +463,7 @@ async fn deliver(
     out_dir: &Path,
     mut out: StageOutput,
     seconds: f64,
-) -> Result<(), tonic::Status> {
+) -> Result<Option<LeasedTask>, tonic::Status> {
     let mut manifest = Vec::new();
     for f in &out.files {
         let name = match ArtifactName::for_stage(f.as_str(), at.task.stage, &at.task.garment) {
@@ -469,16 +491,53 @@ async fn deliver(
         artifacts: manifest.iter().map(Into::into).collect(),
         stats_json: out.stats.to_json(),
     };
-    let r = with_retry(ctx, "complete", || {
+    let complete_only = |req: pb::CompleteRequest| async move {
+        let r = with_retry(ctx, "complete", || {
+            let mut c = client.clone();
+            let req = req.clone();
+            async move { c.complete(req).await }
+        })
+        .await?;
+        ctx.completed.fetch_add(1, Ordering::Relaxed);
+        debug!(duplicate = r.into_inner().duplicate, seconds, "completion acknowledged");
+        Ok(None)
+    };
+    if ctx.shutdown.is_stopped() {
+        // Stopping: deliver, lease nothing more.
+        return complete_only(req).await;
+    }
+    // Deliver and take the next task in one call. No long poll: the answer also acknowledges the
+    // completion, so when nothing is ready the slot's own Lease call does the waiting.
+    let fused =
+        pb::CompleteAndLeaseRequest { complete: Some(req.clone()), lease: Some(lease_request(ctx, Duration::ZERO)) };
+    let r = match with_retry(ctx, "complete", || {
         let mut c = client.clone();
-        let req = req.clone();
-        async move { c.complete(req).await }
+        let req = fused.clone();
+        async move { c.complete_and_lease(req).await }
     })
-    .await?;
-    let duplicate = r.into_inner().duplicate;
+    .await
+    {
+        Ok(r) => r.into_inner(),
+        // A coordinator older than the call: deliver the plain way.
+        Err(s) if s.code() == Code::Unimplemented => return complete_only(req).await,
+        Err(s) => return Err(s),
+    };
+    let duplicate = r.complete.is_some_and(|c| c.duplicate);
     ctx.completed.fetch_add(1, Ordering::Relaxed);
     debug!(duplicate, seconds, "completion acknowledged");
-    Ok(())
+    let lease = r.lease.unwrap_or_default();
+    if lease.task.is_none() && lease.run_complete && ctx.opts.exit_when_done {
+        info!("the run is complete");
+        ctx.done.store(true, Ordering::Relaxed);
+    }
+    Ok(match lease.task.map(LeasedTask::try_from) {
+        Some(Ok(task)) => Some(task),
+        Some(Err(e)) => {
+            warn!(error = %e, "coordinator sent an invalid task; ignored");
+            None
+        }
+        None => None,
+    })
 }
 
 async fn heartbeat_loop(ctx: Arc<Ctx>, mut client: FarmClient, at: AttemptRef, lease_ms: u32, lost: Arc<AtomicBool>) {

@@ -11,12 +11,8 @@ pub fn dispatch(args: &BenchDispatchArgs) -> Result<(), CommandError> {
         EngineArg::Sled => Engine::Sled,
         EngineArg::Memory => Engine::Memory,
     };
-    let r = run_dispatch(&DispatchOptions { clients: args.clients, tasks: args.tasks, engine })?;
-    println!(
-        "dispatch ({:?} store, durable group commit): {} clients, {} lease+complete in {:.2} s = {:.0}/s; \
-         pair latency p50 {:.2} ms, p99 {:.2} ms (lease p50 {:.2} ms, complete p50 {:.2} ms)",
-        engine, r.clients, r.pairs, r.seconds, r.per_second, r.p50_ms, r.p99_ms, r.lease_p50_ms, r.complete_p50_ms
-    );
+    let opts = DispatchOptions { clients: args.clients, tasks: args.tasks, engine, fused: !args.separate_calls };
+    println!("{}", run_dispatch(&opts)?.text(engine));
     Ok(())
 }
 

@@ -6,8 +6,28 @@
 //! and every acknowledgement waits for the sequence number of the last change it could have observed.
 
 use super::store::{SharedStore, StoreError, Write};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
+use std::time::Instant;
 use tokio::sync::watch;
+
+/// What the committer did so far: batches, writes, and the time spent in `Store::commit` (the flush).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CommitStats {
+    pub batches: u64,
+    pub writes: u64,
+    pub commit_ns: u64,
+    /// The slowest batch.
+    pub max_commit_ns: u64,
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    batches: AtomicU64,
+    writes: AtomicU64,
+    commit_ns: AtomicU64,
+    max_commit_ns: AtomicU64,
+}
 
 #[derive(Debug, Default)]
 struct Pending {
@@ -30,6 +50,7 @@ struct Shared {
     durable: Mutex<Durable>,
     durable_cv: Condvar,
     durable_tx: watch::Sender<u64>,
+    counters: Counters,
 }
 
 /// The committer: a queue, a thread, and a durable sequence number to wait on.
@@ -47,6 +68,7 @@ impl Committer {
             durable: Mutex::new(Durable { seq: 0, failed: None }),
             durable_cv: Condvar::new(),
             durable_tx: watch::channel(0).0,
+            counters: Counters::default(),
         });
         let s = shared.clone();
         let thread = std::thread::Builder::new()
@@ -111,6 +133,16 @@ impl Committer {
         }
     }
 
+    pub fn stats(&self) -> CommitStats {
+        let c = &self.shared.counters;
+        CommitStats {
+            batches: c.batches.load(Ordering::Relaxed),
+            writes: c.writes.load(Ordering::Relaxed),
+            commit_ns: c.commit_ns.load(Ordering::Relaxed),
+            max_commit_ns: c.max_commit_ns.load(Ordering::Relaxed),
+        }
+    }
+
     /// Commit what is queued and stop the thread.
     pub fn stop(&self) {
         {
@@ -140,7 +172,14 @@ fn commit_loop(s: &Shared, store: &SharedStore) {
             (std::mem::take(&mut p.writes), p.seq, p.stop)
         };
         if !writes.is_empty() {
+            let t0 = Instant::now();
             let r = store.commit(&writes);
+            let ns = t0.elapsed().as_nanos() as u64;
+            let c = &s.counters;
+            c.batches.fetch_add(1, Ordering::Relaxed);
+            c.writes.fetch_add(writes.len() as u64, Ordering::Relaxed);
+            c.commit_ns.fetch_add(ns, Ordering::Relaxed);
+            c.max_commit_ns.fetch_max(ns, Ordering::Relaxed);
             let mut d = s.durable.lock().unwrap_or_else(|e| e.into_inner());
             match r {
                 Ok(()) => d.seq = seq,

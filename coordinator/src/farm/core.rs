@@ -187,8 +187,15 @@ impl Farm {
     }
 
     fn seen(st: &mut State, worker: &str) {
-        if worker != COORDINATOR_WORKER {
-            st.workers.insert(worker.to_owned(), Instant::now());
+        if worker == COORDINATOR_WORKER {
+            return;
+        }
+        // No new String per call for a worker already known (every call of a busy worker comes here).
+        match st.workers.get_mut(worker) {
+            Some(t) => *t = Instant::now(),
+            None => {
+                st.workers.insert(worker.to_owned(), Instant::now());
+            }
         }
     }
 
@@ -311,6 +318,18 @@ impl Farm {
 
     /// Accept an attempt: land its files in the dataset folder, then make the state change durable.
     pub async fn complete(&self, c: Completion) -> Result<bool, Error> {
+        Ok(self.complete_then_lease(c, None).await?.0)
+    }
+
+    /// Accept an attempt as [`Self::complete`] does and then, with `next`, lease the next task for the same
+    /// worker in the same step: the completion and the lease are queued together under the lock and become
+    /// durable in one commit (one flush covers both). A refused completion leases nothing and changes
+    /// nothing. Returns whether the completion was a duplicate, and the task leased.
+    pub async fn complete_then_lease(
+        &self,
+        c: Completion,
+        next: Option<&LeaseRequest>,
+    ) -> Result<(bool, Option<LeasedTask>), Error> {
         let started = Instant::now();
         let begin = {
             let mut st = self.lock();
@@ -325,21 +344,30 @@ impl Farm {
                 return Err(e);
             }
             Ok(Begin::Duplicate) => {
-                let ticket = self.commit.last();
-                self.commit.wait(ticket).await.map_err(storage)?;
-                return Ok(true);
+                // The accepted attempt delivered again (a retry whose answer was lost): nothing to land, and
+                // the lease asked for is taken as a plain lease would be.
+                let task = match next {
+                    Some(req) => self.try_lease(req).await?,
+                    None => {
+                        let ticket = self.commit.last();
+                        self.commit.wait(ticket).await.map_err(storage)?;
+                        None
+                    }
+                };
+                return Ok((true, task));
             }
             Ok(Begin::Proceed) => {}
         }
-        let (paths, at, list) = (self.paths.clone(), c.at.clone(), c.artifacts.clone());
-        let landed = if list.is_empty() {
+        let landed = if c.artifacts.is_empty() {
             Ok(())
         } else {
+            let (paths, at, list) = (self.paths.clone(), c.at.clone(), c.artifacts.clone());
             tokio::task::spawn_blocking(move || artifacts::land(&paths, &at, &list))
                 .await
                 .unwrap_or_else(|e| Err(Error::Io(format!("landing task: {e}"))))
         };
-        let ticket = {
+        let stage = c.at.task.stage;
+        let (task, ticket) = {
             let mut st = self.lock();
             if let Err(e) = landed {
                 st.abort_complete(&c.at);
@@ -350,14 +378,23 @@ impl Farm {
             if st.remaining == 0 {
                 self.wakeup.notify_waiters();
             }
-            self.commit.submit(writes)
+            // The next lease goes into the same batch, after the completion: the durable order is the
+            // in-memory order, so a crash keeps either both, the completion alone, or neither.
+            let got = next.and_then(|req| st.lease(&req.worker, &req.stages, Instant::now(), &mut writes));
+            let task = got.map(|(i, attempt)| self.leased_task(&st, i, attempt));
+            (task, self.commit.submit(writes))
         };
+        // The completion may have made tasks of the next stage ready: wake the long-polling leases.
         self.wakeup.notify_waiters();
         self.commit.wait(ticket).await.map_err(storage)?;
-        self.metrics.completions.inc(c.at.task.stage);
+        self.metrics.completions.inc(stage);
         self.metrics.complete_latency.observe(started.elapsed());
+        if let Some(t) = &task {
+            self.metrics.leases.inc(t.at.task.stage);
+            self.metrics.lease_latency.observe(started.elapsed());
+        }
         artifacts::clear_staging(&self.paths, &c.at.task);
-        Ok(false)
+        Ok((false, task))
     }
 
     pub async fn fail(&self, r: FailReport) -> Result<bool, Error> {
@@ -492,6 +529,11 @@ impl Farm {
     /// Run `f` on the state (status, properties), under the lock.
     pub fn with_state<R>(&self, f: impl FnOnce(&mut State) -> R) -> R {
         f(&mut self.lock())
+    }
+
+    /// What group commit did so far (batches, writes, flush time).
+    pub fn commit_stats(&self) -> super::commit::CommitStats {
+        self.commit.stats()
     }
 
     /// Commit what is queued and stop the commit thread.

@@ -152,6 +152,34 @@ impl pb::farm_server::Farm for FarmService {
         Ok(Response::new(pb::CompleteResponse { duplicate }))
     }
 
+    async fn complete_and_lease(
+        &self,
+        request: Request<pb::CompleteAndLeaseRequest>,
+    ) -> Result<Response<pb::CompleteAndLeaseResponse>, Status> {
+        let id = identity(&request)?;
+        let (c, next): (Completion, LeaseRequest) = request.into_inner().try_into()?;
+        id.allows(&c.worker)?;
+        // The hot call of a busy farm: its span is at debug level, like Lease's.
+        let span = debug_span!("rpc", method = "complete_and_lease", task = %c.at.task, attempt = c.at.attempt.0, worker = %c.worker);
+        // As in Complete, the completion (and the lease queued with it) runs to its end even if the caller
+        // goes away; a retry is then a duplicate and leases again.
+        let farm = self.farm.clone();
+        let lease = next.clone();
+        let (duplicate, task) =
+            tokio::spawn(async move { farm.complete_then_lease(c, Some(&lease)).await }.instrument(span.clone()))
+                .await
+                .map_err(|e| Error::Io(format!("completion task: {e}")))??;
+        let lease = match task {
+            Some(t) => pb::LeaseResponse { task: Some((&t).into()), run_complete: false },
+            // Nothing ready at once: wait as a Lease call would (none when the worker asked for no wait).
+            None => self.lease_inner(next).instrument(span).await?,
+        };
+        Ok(Response::new(pb::CompleteAndLeaseResponse {
+            complete: Some(pb::CompleteResponse { duplicate }),
+            lease: Some(lease),
+        }))
+    }
+
     async fn fail(&self, request: Request<pb::FailRequest>) -> Result<Response<pb::FailResponse>, Status> {
         let id = identity(&request)?;
         let r = FailReport::try_from(request.into_inner())?;
