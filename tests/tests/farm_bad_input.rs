@@ -249,6 +249,59 @@ fn a_lease_belongs_to_its_worker_and_every_call_from_another_is_denied_and_chang
     assert_eq!(std::fs::read(s.dataset().join(&t.garment).join(&name)).unwrap(), b"new");
 }
 
+fn fused(task: &pb::TaskRef, complete_as: &str, lease_as: &str) -> pb::CompleteAndLeaseRequest {
+    pb::CompleteAndLeaseRequest {
+        complete: Some(pb::CompleteRequest {
+            task: Some(task.clone()),
+            worker_id: complete_as.into(),
+            artifacts: vec![],
+            stats_json: "{}".into(),
+        }),
+        lease: Some(pb::LeaseRequest { wait_ms: 0, ..lease_req(lease_as) }),
+    }
+}
+
+#[test]
+fn complete_and_lease_is_owned_by_the_leasing_worker_and_a_refused_one_leases_nothing() {
+    // A long lease: nothing here may lapse on a loaded machine. Two garments: two drape tasks.
+    let s = Served::start_with(None, 600.0);
+    let (mut owner, mut other, shared) = (s.client(Some(W9_TOKEN)), s.client(Some(W8_TOKEN)), s.client(Some(TOKEN)));
+    let t = lease(&s, &mut owner, "w9").task.unwrap();
+    let generation = s.farm.with_state(|st| st.generation);
+    // Another worker's own token naming w9's attempt; the shared token naming another worker; w8's token
+    // naming w9; parts naming two workers; a stale attempt. Every one is refused and leases nothing.
+    let stale = pb::TaskRef { attempt: t.attempt + 1, ..t.clone() };
+    let refused = [
+        (other.clone(), fused(&t, "w8", "w8"), Code::PermissionDenied),
+        (shared.clone(), fused(&t, "w7", "w7"), Code::PermissionDenied),
+        (other.clone(), fused(&t, "w9", "w9"), Code::PermissionDenied),
+        (shared, fused(&t, "w9", "w8"), Code::InvalidArgument),
+        (owner.clone(), fused(&stale, "w9", "w9"), Code::FailedPrecondition),
+    ];
+    for (i, (mut c, req, want)) in refused.into_iter().enumerate() {
+        assert_eq!(code(s.rt.block_on(c.complete_and_lease(req))), want, "case {i}");
+    }
+    assert_eq!((s.leased(), s.farm.with_state(|st| st.generation)), (1, generation), "nothing changed");
+    // The owner delivers and gets the other garment's task in the same call.
+    let r = s.rt.block_on(owner.complete_and_lease(fused(&t, "w9", "w9"))).unwrap().into_inner();
+    assert!(!r.complete.unwrap().duplicate);
+    let next = r.lease.unwrap().task.expect("the next task").task.unwrap();
+    assert_ne!(next.garment, t.garment);
+    assert_eq!(s.leased(), 1);
+    // A retry of that call (its answer lost) is a duplicate, changes nothing, and finds nothing left to lease.
+    let r = s.rt.block_on(owner.complete_and_lease(fused(&t, "w9", "w9"))).unwrap().into_inner();
+    assert!(r.complete.unwrap().duplicate);
+    let l = r.lease.unwrap();
+    assert!(l.task.is_none() && !l.run_complete, "{l:?}");
+    // The next task is w9's: w8 cannot deliver it, w9 can, and then the run is complete.
+    assert_eq!(code(s.rt.block_on(other.complete_and_lease(fused(&next, "w8", "w8")))), Code::PermissionDenied);
+    let r = s.rt.block_on(owner.complete_and_lease(fused(&next, "w9", "w9"))).unwrap().into_inner();
+    assert!(!r.complete.unwrap().duplicate);
+    assert!(r.lease.unwrap().run_complete);
+    let m = &s.farm.metrics;
+    assert_eq!(m.completions.get(gf_task::Stage::Drape), 2, "each task accepted once");
+}
+
 #[test]
 fn artifact_names_that_leave_the_folder_are_invalid_and_nothing_is_written() {
     let s = Served::start(None);

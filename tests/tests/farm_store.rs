@@ -5,7 +5,7 @@
 use garmentfarm::farm::config::RunConfig;
 use garmentfarm::farm::core::Farm;
 use garmentfarm::farm::record::TaskState;
-use garmentfarm::farm::store::SharedStore;
+use garmentfarm::farm::store::{SharedStore, StoreError};
 use garmentfarm::farm::store_mem::MemStore;
 use garmentfarm::farm::store_sled::SledStore;
 use garmentfarm::farm::FarmPaths;
@@ -253,6 +253,115 @@ fn restart_keeps_results_and_refreshes_leases(engine: Engine) {
     farm.close();
 }
 
+fn kv_scan_visits_in_key_order_and_stops_at_the_first_error(engine: Engine) {
+    let s = engine.open();
+    s.commit(&[
+        (b"t/c".to_vec(), Some(b"3".to_vec())),
+        (b"t/a".to_vec(), Some(b"1".to_vec())),
+        (b"t/b".to_vec(), Some(b"2".to_vec())),
+        (b"u/a".to_vec(), Some(b"x".to_vec())),
+    ])
+    .unwrap();
+    let mut seen = Vec::new();
+    s.for_each_prefix(b"t/", &mut |k, v| {
+        seen.push((k.to_vec(), v.to_vec()));
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(seen, s.scan_prefix(b"t/").unwrap());
+    assert_eq!(seen.iter().map(|(k, _)| k.as_slice()).collect::<Vec<_>>(), [&b"t/a"[..], b"t/b", b"t/c"]);
+    let mut visited = 0;
+    let r = s.for_each_prefix(b"t/", &mut |k, _| {
+        visited += 1;
+        if k == b"t/b" {
+            return Err(StoreError("stop here".into()));
+        }
+        Ok(())
+    });
+    assert_eq!(r, Err(StoreError("stop here".into())));
+    assert_eq!(visited, 2, "the scan stops at the first error");
+}
+
+fn ready_count(farm: &Farm) -> usize {
+    farm.with_state(|st| st.tasks.iter().filter(|t| matches!(t.rec.state, TaskState::Ready { .. })).count())
+}
+
+fn a_fused_completion_and_its_lease_are_durable_together_and_a_refused_one_changes_nothing(engine: Engine) {
+    let dir = tempfile::tempdir().unwrap();
+    let c = config(60.0, 3, 0.01);
+    let rt = rt();
+    let drape = req(&[Stage::Drape]);
+    let (d, n, m) = {
+        let farm = open(&engine, dir.path(), Some(c.clone()));
+        sample_all(&farm);
+        let d = rt.block_on(farm.try_lease(&drape)).unwrap().unwrap();
+        let (dup, n) = rt.block_on(farm.complete_then_lease(completion(&d.at), Some(&drape))).unwrap();
+        let n = n.expect("the next task");
+        assert!(!dup);
+        assert_ne!(n.at.task, d.at.task);
+        assert_eq!(n.at.attempt, Attempt(1));
+        // Refused: a stale attempt, another worker's lease, a task of no run. Each leases nothing and changes
+        // nothing.
+        let (generation, ready) = (farm.with_state(|st| st.generation), ready_count(&farm));
+        let stale = AttemptRef { task: n.at.task.clone(), attempt: Attempt(2) };
+        let mut other = completion(&n.at);
+        other.worker = "w2".into();
+        let nowhere = AttemptRef { task: TaskId::new("no_such_garment", Stage::Drape), attempt: Attempt(1) };
+        for (bad, what) in
+            [(completion(&stale), "stale"), (other, "another worker's"), (completion(&nowhere), "unknown")]
+        {
+            let lease = LeaseRequest { worker: bad.worker.clone(), ..drape.clone() };
+            let r = rt.block_on(farm.complete_then_lease(bad, Some(&lease)));
+            assert!(
+                matches!(r, Err(Error::StaleAttempt { .. } | Error::PermissionDenied(_) | Error::NotFound(_))),
+                "{what}: {r:?}"
+            );
+        }
+        assert_eq!((farm.with_state(|st| st.generation), ready_count(&farm)), (generation, ready));
+        assert!(matches!(state_of(&farm, &n.at.task), TaskState::Leased { attempt: 1, ref worker } if worker == "w1"));
+        // The accepted attempt delivered again (its answer lost): a duplicate, and the lease asked for is a
+        // plain lease; the task stays done with its one accepted attempt.
+        let (dup, m) = rt.block_on(farm.complete_then_lease(completion(&d.at), Some(&drape))).unwrap();
+        assert!(dup);
+        let m = m.expect("another task");
+        assert!(m.at.task != d.at.task && m.at.task != n.at.task);
+        farm.close();
+        (d, n, m)
+    };
+    // After a restart the completion and both leases are there, as acknowledged.
+    let farm = open(&engine, dir.path(), Some(c));
+    assert!(matches!(state_of(&farm, &d.at.task), TaskState::Done { attempt: 1, .. }));
+    for t in [&n, &m] {
+        assert!(matches!(state_of(&farm, &t.at.task), TaskState::Leased { attempt: 1, ref worker } if worker == "w1"));
+    }
+    assert!(!rt.block_on(farm.complete(completion(&n.at))).unwrap());
+    farm.close();
+}
+
+fn a_run_whose_creation_was_cut_short_is_created_again(engine: Engine) {
+    let dir = tempfile::tempdir().unwrap();
+    let c = config(60.0, 3, 0.01);
+    let tasks = {
+        let farm = open(&engine, dir.path(), Some(c.clone()));
+        let n = farm.with_state(|st| st.tasks.len());
+        farm.close();
+        n
+    };
+    // The task records are stored before the meta record: a crash in between leaves records and no run.
+    let s = engine.open();
+    s.commit(&[(garmentfarm::farm::record::META_KEY.to_vec(), None)]).unwrap();
+    drop(s);
+    assert!(Farm::open(engine.open(), FarmPaths::new(&dir.path().join("ds"), Some(&dir.path().join("db"))), None)
+        .unwrap_err()
+        .to_string()
+        .contains("no run here"));
+    let farm = open(&engine, dir.path(), Some(c));
+    assert_eq!(farm.with_state(|st| st.tasks.len()), tasks);
+    sample_all(&farm);
+    assert!(ready_count(&farm) > 0);
+    farm.close();
+}
+
 macro_rules! conformance {
     ($engine:ident) => {
         mod $engine {
@@ -268,6 +377,24 @@ macro_rules! conformance {
             fn kv_basics() {
                 let (_d, e) = engine();
                 super::kv_basics(e);
+            }
+
+            #[test]
+            fn kv_scan_visits_in_key_order_and_stops_at_the_first_error() {
+                let (_d, e) = engine();
+                super::kv_scan_visits_in_key_order_and_stops_at_the_first_error(e);
+            }
+
+            #[test]
+            fn a_fused_completion_and_its_lease_are_durable_together_and_a_refused_one_changes_nothing() {
+                let (_d, e) = engine();
+                super::a_fused_completion_and_its_lease_are_durable_together_and_a_refused_one_changes_nothing(e);
+            }
+
+            #[test]
+            fn a_run_whose_creation_was_cut_short_is_created_again() {
+                let (_d, e) = engine();
+                super::a_run_whose_creation_was_cut_short_is_created_again(e);
             }
 
             #[test]

@@ -51,7 +51,7 @@ pub struct DispatchReport {
     pub commit: CommitStats,
     /// Creating the run: storing one record per task (one batch), in seconds.
     pub create_s: f64,
-    /// `Status` calls made every 250 ms during the dispatch, latency in milliseconds.
+    /// `Status` calls made every second during the dispatch, latency in milliseconds.
     pub status_calls: usize,
     pub status_p50_ms: f64,
     pub status_max_ms: f64,
@@ -269,7 +269,7 @@ fn first_builtin() -> String {
 
 type Latencies = (Vec<f64>, Vec<f64>, Vec<f64>);
 
-/// One Status call (counts only, as `garmentfarm status` asks) every 250 ms until stopped; the latencies.
+/// One Status call (counts only, as `garmentfarm status` asks) every second until stopped; the latencies.
 async fn status_loop(
     opts: ClientOptions,
     mut stop: tokio::sync::watch::Receiver<bool>,
@@ -278,7 +278,7 @@ async fn status_loop(
     let mut out = Vec::new();
     loop {
         tokio::select! {
-            _ = tokio::time::sleep(Duration::from_millis(250)) => {}
+            _ = tokio::time::sleep(Duration::from_secs(1)) => {}
             _ = stop.wait_for(|s| *s) => return Ok(out),
         }
         let t0 = Instant::now();

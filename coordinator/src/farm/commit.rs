@@ -35,6 +35,9 @@ struct Pending {
     /// Sequence number of the last queued change.
     seq: u64,
     stop: bool,
+    /// The commit thread sleeps on `wake` (else it is committing and looks again when done): only then is
+    /// a notification needed, which is a system call per change otherwise.
+    idle: bool,
 }
 
 #[derive(Debug)]
@@ -86,7 +89,9 @@ impl Committer {
         }
         p.writes.extend(writes);
         p.seq += 1;
-        self.shared.wake.notify_one();
+        if p.idle {
+            self.shared.wake.notify_one();
+        }
         p.seq
     }
 
@@ -167,8 +172,10 @@ fn commit_loop(s: &Shared, store: &SharedStore) {
         let (writes, seq, stop) = {
             let mut p = s.pending.lock().unwrap_or_else(|e| e.into_inner());
             while p.writes.is_empty() && !p.stop {
+                p.idle = true;
                 p = s.wake.wait(p).unwrap_or_else(|e| e.into_inner());
             }
+            p.idle = false;
             (std::mem::take(&mut p.writes), p.seq, p.stop)
         };
         if !writes.is_empty() {

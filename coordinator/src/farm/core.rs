@@ -8,7 +8,7 @@ use super::config::RunConfig;
 use super::metrics::FarmMetrics;
 use super::plan::Plan;
 use super::record::{RunMeta, TaskRecord, TaskState, META_KEY, TASK_PREFIX};
-use super::state::{Begin, Policy, State, COORDINATOR_WORKER};
+use super::state::{Begin, Policy, State, Task, COORDINATOR_WORKER};
 use super::store::{SharedStore, Write};
 use super::FarmPaths;
 use crate::CommandError;
@@ -22,6 +22,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
+
+/// Task records per batch when a run is created.
+pub const CREATE_BATCH: usize = 1_000;
 
 /// What a requeue put back in the queue.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -115,17 +118,41 @@ impl Farm {
     /// Open a run whose plan is already made (its records must be in the store).
     pub fn open_plan(store: SharedStore, paths: FarmPaths, plan: Plan) -> Result<Arc<Farm>, CommandError> {
         let other = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
-        let mut records: HashMap<Vec<u8>, Vec<u8>> =
-            store.scan_prefix(TASK_PREFIX).map_err(other)?.into_iter().collect();
-        let mut tasks = Vec::with_capacity(plan.tasks.len());
-        for (g, id) in &plan.tasks {
-            let key = super::record::task_key(id);
-            let bytes = records.remove(&key).ok_or_else(|| {
-                CommandError::Other(anyhow::anyhow!("{}: the store has no record of task {id}", paths.db.display()))
-            })?;
-            let rec = TaskRecord::decode(&bytes)
-                .map_err(|e| CommandError::Other(anyhow::anyhow!("{}: task {id}: {e}", paths.db.display())))?;
-            tasks.push((id.clone(), *g, rec));
+        // The records are decoded as the store hands them out, each into its task's place: a run of a
+        // million tasks is never held twice (as stored bytes and as records).
+        let garment_of: HashMap<&str, usize> =
+            plan.garments.iter().enumerate().map(|(g, x)| (x.name.as_str(), g)).collect();
+        let mut first = vec![usize::MAX; plan.garments.len()];
+        for (i, (g, _)) in plan.tasks.iter().enumerate().rev() {
+            first[*g] = i;
+        }
+        // Each task in its final place first, its stored record decoded into it by the scan.
+        let mut tasks: Vec<Task> =
+            plan.tasks.iter().map(|(g, id)| Task::new(id.clone(), *g, TaskRecord::new(TaskState::Waiting))).collect();
+        let mut found = vec![false; tasks.len()];
+        store
+            .for_each_prefix(TASK_PREFIX, &mut |key, bytes| {
+                let bad =
+                    |m: String| super::store::StoreError(format!("record `{}`: {m}", String::from_utf8_lossy(key)));
+                // `t/<garment>/<stage>`; a garment name has no `/`. Records of tasks the plan does not have are
+                // left alone (none are written).
+                let rest = key.strip_prefix(TASK_PREFIX).and_then(|r| std::str::from_utf8(r).ok());
+                let Some((name, stage)) = rest.and_then(|r| r.rsplit_once('/')) else { return Ok(()) };
+                let (Some(&g), Ok(stage)) = (garment_of.get(name), stage.parse::<Stage>()) else { return Ok(()) };
+                let mut of_garment = (first[g]..plan.tasks.len()).take_while(|&i| plan.tasks[i].0 == g);
+                let Some(i) = of_garment.find(|&i| plan.tasks[i].1.stage == stage) else { return Ok(()) };
+                tasks[i].rec = TaskRecord::decode(bytes).map_err(bad)?;
+                found[i] = true;
+                Ok(())
+            })
+            .map_err(other)?;
+        drop(garment_of);
+        if let Some(i) = found.iter().position(|f| !f) {
+            return Err(CommandError::Other(anyhow::anyhow!(
+                "{}: the store has no record of task {}",
+                paths.db.display(),
+                plan.tasks[i].1
+            )));
         }
         let c = &plan.meta.config;
         let policy = Policy {
@@ -164,18 +191,27 @@ impl Farm {
         Ok(meta)
     }
 
-    /// Store the meta record and the first record of every task of a new run, in one durable batch: a task
-    /// whose upstream stage is not part of the run is ready at once, the others wait.
+    /// Store the first record of every task of a new run, then its meta record, each durable before the
+    /// next: a task whose upstream stage is not part of the run is ready at once, the others wait. The tasks
+    /// go in batches of [`CREATE_BATCH`] (one batch of a million writes took 5 GiB in sled); a run exists
+    /// once its meta record does, so a crash before that leaves no run, and creating it again writes the
+    /// same records over the ones already there.
     pub fn store_new_plan(store: &SharedStore, paths: &FarmPaths, plan: &Plan) -> Result<(), CommandError> {
-        let mut writes: Vec<Write> =
-            vec![(META_KEY.to_vec(), Some(serde_json::to_vec(&plan.meta).expect("meta serialises")))];
+        let fail = |e: super::store::StoreError| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display()));
         let c = &plan.meta.config;
-        for (_, id) in &plan.tasks {
-            let ready = id.stage.upstream().is_none_or(|u| !c.has(u));
-            let st = if ready { TaskState::Ready { not_before_ms: 0 } } else { TaskState::Waiting };
-            writes.push((super::record::task_key(id), Some(TaskRecord::new(st).encode())));
+        for chunk in plan.tasks.chunks(CREATE_BATCH) {
+            let writes: Vec<Write> = chunk
+                .iter()
+                .map(|(_, id)| {
+                    let ready = id.stage.upstream().is_none_or(|u| !c.has(u));
+                    let st = if ready { TaskState::Ready { not_before_ms: 0 } } else { TaskState::Waiting };
+                    (super::record::task_key(id), Some(TaskRecord::new(st).encode()))
+                })
+                .collect();
+            store.commit(&writes).map_err(fail)?;
         }
-        store.commit(&writes).map_err(|e| CommandError::Other(anyhow::anyhow!("{}: {e}", paths.db.display())))
+        let meta = serde_json::to_vec(&plan.meta).expect("meta serialises");
+        store.commit(&[(META_KEY.to_vec(), Some(meta))]).map_err(fail)
     }
 
     fn lock(&self) -> MutexGuard<'_, State> {

@@ -23,7 +23,8 @@ pub enum TaskState {
     /// lease in flight a fresh one.
     Leased { attempt: u32, worker: String },
     /// Attempt `attempt` was accepted, with these files and stats. Exactly one attempt is ever accepted.
-    Done { attempt: u32, artifacts: Vec<ArtifactEntry>, stats: StageStats },
+    /// (The stats are boxed: a task's state is in memory for every task of a run, most of them not done.)
+    Done { attempt: u32, artifacts: Vec<ArtifactEntry>, stats: Box<StageStats> },
     /// Out of attempts, or failed permanently: a dead letter.
     Dead,
     /// Will not run: its upstream stage failed or produced nothing to work on.

@@ -163,12 +163,17 @@ impl pb::farm_server::Farm for FarmService {
         let span = debug_span!("rpc", method = "complete_and_lease", task = %c.at.task, attempt = c.at.attempt.0, worker = %c.worker);
         // As in Complete, the completion (and the lease queued with it) runs to its end even if the caller
         // goes away; a retry is then a duplicate and leases again.
-        let farm = self.farm.clone();
-        let lease = next.clone();
-        let (duplicate, task) =
+        // Without files to land there is no wait before the state change (only after it, for the commit),
+        // so a dropped call cannot stop half-way: no task of its own needed then.
+        let (duplicate, task) = if c.artifacts.is_empty() {
+            self.farm.complete_then_lease(c, Some(&next)).instrument(span.clone()).await?
+        } else {
+            let farm = self.farm.clone();
+            let lease = next.clone();
             tokio::spawn(async move { farm.complete_then_lease(c, Some(&lease)).await }.instrument(span.clone()))
                 .await
-                .map_err(|e| Error::Io(format!("completion task: {e}")))??;
+                .map_err(|e| Error::Io(format!("completion task: {e}")))??
+        };
         let lease = match task {
             Some(t) => pb::LeaseResponse { task: Some((&t).into()), run_complete: false },
             // Nothing ready at once: wait as a Lease call would (none when the worker asked for no wait).

@@ -9,7 +9,9 @@ use gf_proto::Error;
 use gf_task::{ArtifactEntry, AttemptRef, FailReport, FailureClass, RequeueSelect, Stage, StageStats, TaskId};
 use rand::Rng;
 use std::cmp::Reverse;
+use std::collections::hash_map::RandomState;
 use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap, VecDeque};
+use std::hash::BuildHasher;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// The worker id the coordinator uses for its own (sampling) leases.
@@ -30,6 +32,13 @@ pub struct Task {
     pub completing: bool,
     /// Tasks that read this one's output.
     pub children: Vec<usize>,
+}
+
+impl Task {
+    /// A task as stored, before the state is built around it.
+    pub fn new(id: TaskId, garment: usize, rec: TaskRecord) -> Self {
+        Self { id, garment, rec, deadline: None, completing: false, children: Vec::new() }
+    }
 }
 
 /// Retry and lease policy of a run.
@@ -63,7 +72,10 @@ pub enum Begin {
 #[derive(Debug)]
 pub struct State {
     pub tasks: Vec<Task>,
-    index: HashMap<TaskId, usize>,
+    /// Task numbers hashed by their task's id (the ids themselves live in `tasks` only: a run of a million
+    /// tasks would hold a second copy of every garment name in a map keyed by id).
+    index: hashbrown::HashTable<u32>,
+    hasher: RandomState,
     ready: BTreeMap<Stage, BTreeSet<usize>>,
     delayed: BinaryHeap<Reverse<(Instant, usize)>>,
     leased: BTreeSet<usize>,
@@ -81,10 +93,11 @@ pub struct State {
 impl State {
     /// Build the state from records (fresh or recovered). `tasks` come in garment order, stages in pipeline
     /// order; a lease in flight gets a fresh deadline; the coordinator's own sampling leases go back to ready.
-    pub fn new(tasks: Vec<(TaskId, usize, TaskRecord)>, policy: Policy, now: Instant) -> Self {
+    pub fn new(tasks: Vec<Task>, policy: Policy, now: Instant) -> Self {
         let mut s = State {
-            tasks: Vec::with_capacity(tasks.len()),
-            index: HashMap::with_capacity(tasks.len()),
+            index: hashbrown::HashTable::with_capacity(tasks.len()),
+            hasher: RandomState::new(),
+            tasks,
             ready: BTreeMap::new(),
             delayed: BinaryHeap::new(),
             leased: BTreeSet::new(),
@@ -94,16 +107,16 @@ impl State {
             policy,
             generation: 0,
         };
-        for (id, garment, rec) in tasks {
-            s.index.insert(id.clone(), s.tasks.len());
-            s.tasks.push(Task { id, garment, rec, deadline: None, completing: false, children: Vec::new() });
+        for i in 0..s.tasks.len() {
+            let h = s.hasher.hash_one(&s.tasks[i].id);
+            s.index.insert_unique(h, i as u32, |&j| s.hasher.hash_one(&s.tasks[j as usize].id));
         }
         for i in 0..s.tasks.len() {
             let id = &s.tasks[i].id;
             let children: Vec<usize> = Stage::ALL
                 .into_iter()
                 .filter(|st| st.upstream() == Some(id.stage))
-                .filter_map(|st| s.index.get(&TaskId::new(id.garment.clone(), st)).copied())
+                .filter_map(|st| s.find(&TaskId::new(id.garment.clone(), st)).ok())
                 .collect();
             s.tasks[i].children = children;
         }
@@ -133,7 +146,11 @@ impl State {
     }
 
     pub fn find(&self, id: &TaskId) -> Result<usize, Error> {
-        self.index.get(id).copied().ok_or_else(|| Error::NotFound(format!("no task {id} in this run")))
+        let h = self.hasher.hash_one(id);
+        self.index
+            .find(h, |&i| self.tasks[i as usize].id == *id)
+            .map(|&i| i as usize)
+            .ok_or_else(|| Error::NotFound(format!("no task {id} in this run")))
     }
 
     fn put(&self, i: usize, writes: &mut Vec<Write>) {
@@ -300,7 +317,7 @@ impl State {
             Stage::Scan | Stage::Render => true,
         };
         let t = &mut self.tasks[i];
-        t.rec.state = TaskState::Done { attempt: at.attempt.0, artifacts, stats };
+        t.rec.state = TaskState::Done { attempt: at.attempt.0, artifacts, stats: Box::new(stats) };
         t.deadline = None;
         t.completing = false;
         self.leased.remove(&i);

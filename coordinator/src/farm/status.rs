@@ -67,9 +67,14 @@ pub fn snapshot(farm: &Farm, tasks: TaskList) -> Snapshot {
             .iter()
             .map(|s| StageCounts { stage: s.as_str().into(), ..Default::default() })
             .collect();
+        // Each stage's place in `stages`, looked up by the stage itself (a million tasks, no string compares).
+        let mut place = [usize::MAX; gf_task::Stage::ALL.len()];
+        for (k, s) in farm.config().stages.iter().enumerate() {
+            place[*s as usize] = k;
+        }
         let mut list = Vec::new();
         for t in &st.tasks {
-            let Some(c) = stages.iter_mut().find(|c| c.stage == t.id.stage.as_str()) else { continue };
+            let Some(c) = stages.get_mut(place[t.id.stage as usize]) else { continue };
             let accepted = match &t.rec.state {
                 TaskState::Waiting => {
                     c.waiting += 1;

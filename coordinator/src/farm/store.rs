@@ -18,8 +18,22 @@ pub type Pairs = Vec<(Vec<u8>, Vec<u8>)>;
 /// only once the batch is durable.
 pub trait Store: Send + Sync + std::fmt::Debug {
     fn get(&self, key: &[u8]) -> Result<Option<Vec<u8>>, StoreError>;
+    /// Call `f` on every pair whose key starts with `prefix`, in key order, without holding them all (a run
+    /// of a million tasks is reopened this way); the first error of `f` stops the scan.
+    fn for_each_prefix(
+        &self,
+        prefix: &[u8],
+        f: &mut dyn FnMut(&[u8], &[u8]) -> Result<(), StoreError>,
+    ) -> Result<(), StoreError>;
     /// Every pair whose key starts with `prefix`, in key order.
-    fn scan_prefix(&self, prefix: &[u8]) -> Result<Pairs, StoreError>;
+    fn scan_prefix(&self, prefix: &[u8]) -> Result<Pairs, StoreError> {
+        let mut out = Pairs::new();
+        self.for_each_prefix(prefix, &mut |k, v| {
+            out.push((k.to_vec(), v.to_vec()));
+            Ok(())
+        })?;
+        Ok(out)
+    }
     /// Apply `writes` in order, atomically, and make them durable before returning.
     fn commit(&self, writes: &[Write]) -> Result<(), StoreError>;
 }

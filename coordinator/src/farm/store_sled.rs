@@ -3,8 +3,11 @@
 //! Why blocking `flush()`: `flush_async` deadlocks in sled 0.34 under concurrent callers, and group commit
 //! (see `commit.rs`) already makes one flush cover many state changes.
 
-use super::store::{Pairs, Store, StoreError, Write};
+use super::store::{Store, StoreError, Write};
 use std::path::Path;
+
+/// sled's page cache, in bytes.
+const CACHE_BYTES: u64 = 64 << 20;
 
 #[derive(Debug)]
 pub struct SledStore {
@@ -23,6 +26,9 @@ impl SledStore {
             .path(path)
             // Durability comes from our own flush per group commit; no background flusher racing it.
             .flush_every_ms(None)
+            // sled's page cache defaults to 1 GiB, which a run of a million tasks fills: the farm reads its
+            // records once, at start, and keeps its state in memory, so a small cache is enough.
+            .cache_capacity(CACHE_BYTES)
             .open()
             .map_err(|e| StoreError(format!("{}: {e}", path.display())))?;
         Ok(Self { db })
@@ -34,8 +40,16 @@ impl Store for SledStore {
         Ok(self.db.get(key).map_err(err)?.map(|v| v.to_vec()))
     }
 
-    fn scan_prefix(&self, prefix: &[u8]) -> Result<Pairs, StoreError> {
-        self.db.scan_prefix(prefix).map(|r| r.map(|(k, v)| (k.to_vec(), v.to_vec())).map_err(err)).collect()
+    fn for_each_prefix(
+        &self,
+        prefix: &[u8],
+        f: &mut dyn FnMut(&[u8], &[u8]) -> Result<(), StoreError>,
+    ) -> Result<(), StoreError> {
+        for r in self.db.scan_prefix(prefix) {
+            let (k, v) = r.map_err(err)?;
+            f(&k, &v)?;
+        }
+        Ok(())
     }
 
     fn commit(&self, writes: &[Write]) -> Result<(), StoreError> {
