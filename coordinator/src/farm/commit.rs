@@ -1,6 +1,7 @@
 //! Group commit: state changes queue their writes here and wait; one thread commits everything queued so far
 //! as one durable batch (`Store::commit`, i.e. sled's blocking flush) and then releases all the waiters.
-//! Under load one flush covers many changes; alone, a change waits for one flush.
+//! Under load one flush covers many changes (a small batch lingers 0.2 ms for more); alone, a change waits
+//! for one flush.
 //!
 //! Writes are queued under the farm's state lock, so the batch order is the order of the changes in memory,
 //! and every acknowledgement waits for the sequence number of the last change it could have observed.
@@ -167,6 +168,13 @@ impl Drop for Committer {
     }
 }
 
+/// A batch of fewer writes than this waits [`LINGER`] for more before it is flushed. Under load that doubles
+/// the writes per flush (each flush costs sled a hand-off to its IO threads, which all wake for it): at 64
+/// clients, 10 to 13 writes per batch became 21 to 28, with 10 % less CPU per dispatch and a lower p99
+/// (`bench dispatch`). Alone, a change waits 0.2 ms more.
+const LINGER_BELOW: usize = 32;
+const LINGER: std::time::Duration = std::time::Duration::from_micros(200);
+
 fn commit_loop(s: &Shared, store: &SharedStore) {
     loop {
         let (writes, seq, stop) = {
@@ -176,6 +184,11 @@ fn commit_loop(s: &Shared, store: &SharedStore) {
                 p = s.wake.wait(p).unwrap_or_else(|e| e.into_inner());
             }
             p.idle = false;
+            if p.writes.len() < LINGER_BELOW && !p.stop {
+                drop(p);
+                std::thread::sleep(LINGER);
+                p = s.pending.lock().unwrap_or_else(|e| e.into_inner());
+            }
             (std::mem::take(&mut p.writes), p.seq, p.stop)
         };
         if !writes.is_empty() {

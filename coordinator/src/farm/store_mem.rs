@@ -1,7 +1,7 @@
 //! `Store` in memory: a sorted map behind a lock. Clones share the map, so a test can "restart" a farm on
 //! the same data by opening it again from a clone.
 
-use super::store::{Store, StoreError, Write};
+use super::store::{Store, StoreError, Visit, Write};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
@@ -25,11 +25,7 @@ impl Store for MemStore {
         Ok(self.lock().get(key).cloned())
     }
 
-    fn for_each_prefix(
-        &self,
-        prefix: &[u8],
-        f: &mut dyn FnMut(&[u8], &[u8]) -> Result<(), StoreError>,
-    ) -> Result<(), StoreError> {
+    fn for_each_prefix(&self, prefix: &[u8], f: &mut Visit<'_>) -> Result<(), StoreError> {
         for (k, v) in self.lock().range(prefix.to_vec()..).take_while(|(k, _)| k.starts_with(prefix)) {
             f(k, v)?;
         }

@@ -3,7 +3,7 @@
 //! Why blocking `flush()`: `flush_async` deadlocks in sled 0.34 under concurrent callers, and group commit
 //! (see `commit.rs`) already makes one flush cover many state changes.
 
-use super::store::{Store, StoreError, Write};
+use super::store::{Store, StoreError, Visit, Write};
 use std::path::Path;
 
 /// sled's page cache, in bytes.
@@ -40,11 +40,7 @@ impl Store for SledStore {
         Ok(self.db.get(key).map_err(err)?.map(|v| v.to_vec()))
     }
 
-    fn for_each_prefix(
-        &self,
-        prefix: &[u8],
-        f: &mut dyn FnMut(&[u8], &[u8]) -> Result<(), StoreError>,
-    ) -> Result<(), StoreError> {
+    fn for_each_prefix(&self, prefix: &[u8], f: &mut Visit<'_>) -> Result<(), StoreError> {
         for r in self.db.scan_prefix(prefix) {
             let (k, v) = r.map_err(err)?;
             f(&k, &v)?;
