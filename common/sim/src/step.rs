@@ -214,12 +214,27 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     let push_cap = 0.05 * p.max_speed;
     let gravity_dv = Vec3::new(0.0, -p.gravity * h, 0.0);
     let state_before = std::mem::take(&mut ws.contact);
+    // A contact for node i when a predicted velocity brings it into (or keeps it in) the thickness band:
     // (normal, prescribed normal velocity change, normal velocity change the body supplies against the
     // predicted approach: the friction budget).
-    let contacts: Vec<Option<(Vec3, f64, f64)>> = (0..n)
+    let contact_for = |i: usize, predicted: &[Vec3]| -> Option<(Vec3, f64, f64)> {
+        let (x, v) = (state.x[i], state.v[i]);
+        let reach = 2.0 * p.thickness + predicted.iter().map(|u| u.length()).fold(0.0, f64::max) * h;
+        if ws.outside[i] >= reach {
+            return None;
+        }
+        let pr = collider.proximity_of(m, i, x, reach)?;
+        let vn_pred = predicted.iter().map(|u| u.dot(pr.normal)).fold(f64::INFINITY, f64::min);
+        if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
+            return None;
+        }
+        // Leave the band gently: a tenth of the depth per step, so contacts never bounce.
+        let target = (0.1 * (p.thickness - pr.distance) / h).min(push_cap).max(0.0);
+        (vn_pred < target).then_some((pr.normal, target - v.dot(pr.normal), target - vn_pred))
+    };
+    let mut contacts: Vec<Option<(Vec3, f64, f64)>> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let (x, v) = (state.x[i], state.v[i]);
             if state_before[i] == ContactState::Released {
                 return None;
             }
@@ -231,41 +246,51 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             // a node, let free, ended inside every step and the push back out fed energy into the garment (a
             // skirt's sway grew for hundreds of steps). The Jacobi step alone misses where the neighbours'
             // motion presses the node on (waists slid off hips).
-            let vg = v + gravity_dv;
-            let vj = v + ws.a.blocks[m.diag_blocks[i]].inverse() * b[i];
-            let reach = 2.0 * p.thickness + vg.length().max(vj.length()) * h;
-            if ws.outside[i] >= reach {
-                return None;
-            }
-            let pr = collider.proximity_of(m, i, x, reach)?;
-            let vn_pred = vg.dot(pr.normal).min(vj.dot(pr.normal));
-            if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
-                return None;
-            }
-            // Leave the band gently: a tenth of the depth per step, so contacts never bounce.
-            let target = (0.1 * (p.thickness - pr.distance) / h).min(push_cap).max(0.0);
-            (vn_pred < target).then_some((pr.normal, target - v.dot(pr.normal), target - vn_pred))
+            let v = state.v[i];
+            contact_for(i, &[v + gravity_dv, v + ws.a.blocks[m.diag_blocks[i]].inverse() * b[i]])
         })
         .collect();
     let mut contact_state = state_before;
     let mut filter = Filter::free();
     let mut dv = std::mem::take(&mut ws.dv);
     let mut n_contacts = 0;
-    for i in 0..n {
-        if let Some((nrm, dvn, _)) = contacts[i] {
-            if contact_state[i] == ContactState::Stuck {
-                // Static friction: the node keeps its place on the body (only the push-out is allowed).
-                filter.constrain(i, Mat3::ZERO);
-                dv[i] = nrm * (dvn + state.v[i].dot(nrm)) - state.v[i];
-            } else {
-                let s = Mat3::IDENTITY - outer(nrm, nrm);
-                filter.constrain(i, s);
-                dv[i] = s * dv[i] + nrm * dvn;
-            }
-            n_contacts += 1;
+    let mut constrain = |i: usize, c: (Vec3, f64, f64), filter: &mut Filter, dv: &mut [Vec3]| {
+        let (nrm, dvn, _) = c;
+        if contact_state[i] == ContactState::Stuck {
+            // Static friction: the node keeps its place on the body (only the push-out is allowed).
+            filter.constrain(i, Mat3::ZERO);
+            dv[i] = nrm * (dvn + state.v[i].dot(nrm)) - state.v[i];
+        } else {
+            let s = Mat3::IDENTITY - outer(nrm, nrm);
+            filter.constrain(i, s);
+            dv[i] = s * dv[i] + nrm * dvn;
+        }
+        n_contacts += 1;
+    };
+    for (i, c) in contacts.iter().enumerate() {
+        if let Some(c) = *c {
+            constrain(i, c, &mut filter, &mut dv);
         }
     }
-    let cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations);
+    let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations);
+    // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
+    // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
+    // system solved again from where it was. Left free, they ended inside the body and were projected out
+    // through the cloth over them.
+    let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
+        .into_par_iter()
+        .filter(|&i| contacts[i].is_none() && contact_state[i] != ContactState::Released)
+        .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]]).map(|c| (i, c)))
+        .collect();
+    if !more.is_empty() {
+        for &(i, c) in &more {
+            constrain(i, c, &mut filter, &mut dv);
+            contacts[i] = Some(c);
+        }
+        let first = cg.iterations;
+        cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations);
+        cg.iterations += first;
+    }
     // Friction from the normal impulse of each contact: lambda = n . (A dv - b).
     let mut adv = vec![Vec3::ZERO; n];
     if n_contacts > 0 {
