@@ -23,7 +23,9 @@ fn run_dataset(seed: u64) -> PathBuf {
         "seed": seed,
         "templates": [{"builtin": "skirt_flared", "count": 3}, {"builtin": "skirt_pencil_4", "count": 2}],
         "stages": ["sample", "drape", "scan", "render"],
-        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey"},
+        // A step budget some garments need more than (they are flagged `static_equilibrium`), so that the
+        // tools have flagged and clean garments to tell apart, whatever the solver does at 5 cm.
+        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 49},
         "render": {"size": 48},
     });
     let cfg_file = dir.join("cfg.json");
@@ -548,7 +550,8 @@ fn stats_reports_templates_failures_times_parameters_and_fabrics() {
     let (t, d) = copy_of(base());
     let ns = names(&d);
     let mut p = read_json(&d.join("dataset_properties.json"));
-    p["sim"]["stats"]["fails"]["slid_off"] = json!([ns[0], ns[1]]);
+    // The run's own flags replaced by these: the first two skirts slid off.
+    p["sim"]["stats"]["fails"] = json!({"slid_off": [ns[0], ns[1]]});
     write_props(&d, &p);
     let out = t.path().join("report");
     assert_eq!(garmentfarm(&["dataset", "stats", s(&d), "-o", s(&out)]), 0);
