@@ -276,10 +276,11 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
     // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
     // system solved again from where it was. Left free, they ended inside the body and were projected out
-    // through the cloth over them.
+    // through the cloth over them. Only under gravity: while sewing, panels must slide around the body, and
+    // GarmentCode seams held apart there stalled (a top's seam welded 37 edge lengths stretched).
     let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
         .into_par_iter()
-        .filter(|&i| contacts[i].is_none() && contact_state[i] != ContactState::Released)
+        .filter(|&i| p.gravity > 0.0 && contacts[i].is_none() && contact_state[i] != ContactState::Released)
         .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]]).map(|c| (i, c)))
         .collect();
     if !more.is_empty() {
