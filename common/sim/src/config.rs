@@ -277,6 +277,17 @@ impl SimConfig {
         self.cg_tolerance / self.stiffness_factor()
     }
 
+    /// Whether the second contact solve (nodes the solve's own velocities bring into the contact band are
+    /// constrained and the system solved again) runs while sewing too, not only under gravity: for cloth at
+    /// least 3 times as stiff for its weight as the default material (the wovens; not the knits). Stiff cloth
+    /// moves as a whole, so the first predictions miss the nodes it pushes into the body, which are then
+    /// projected out through the cloth over them: on at the reference templates' defaults, 9 of 10 are clean
+    /// in `cotton_shirting` (4 off) and 7 of 10 in `silk_chiffon` (2 off). On for the knits, it held
+    /// GarmentCode seams apart while sewing (3 of 30 shared designs in `cotton_jersey` failed).
+    pub fn second_contact_solve_while_sewing(&self) -> bool {
+        self.stiffness_factor() >= 3.0
+    }
+
     /// The square root of stretch stiffness over area density, relative to the default material's (at
     /// least 1).
     fn stiffness_factor(&self) -> f64 {

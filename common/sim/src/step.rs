@@ -38,6 +38,8 @@ pub struct StepParams {
     pub static_friction: bool,
     /// Tangential speed (cm/s) below which a sliding contact sticks.
     pub stick_speed: f64,
+    /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
+    pub second_contact_solve: bool,
 }
 
 /// A node's contact with the body, carried from one step to the next.
@@ -276,11 +278,10 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
     // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
     // system solved again from where it was. Left free, they ended inside the body and were projected out
-    // through the cloth over them. Only under gravity: while sewing, panels must slide around the body, and
-    // GarmentCode seams held apart there stalled (a top's seam welded 37 edge lengths stretched).
+    // through the cloth over them (see `SimConfig::second_contact_solve_while_sewing` for when it is on).
     let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
         .into_par_iter()
-        .filter(|&i| p.gravity > 0.0 && contacts[i].is_none() && contact_state[i] != ContactState::Released)
+        .filter(|&i| p.second_contact_solve && contacts[i].is_none() && contact_state[i] != ContactState::Released)
         .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]]).map(|c| (i, c)))
         .collect();
     if !more.is_empty() {
