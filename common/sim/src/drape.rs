@@ -302,7 +302,13 @@ fn log_widest_seams(garment: &Garment, x: &[Vec3]) {
         .collect();
     widest.sort_by(|a, b| b.0.total_cmp(&a.0));
     for &(gap, i) in widest.iter().take(4) {
-        let [a, b] = garment.seams[i].pairs[0];
-        tracing::debug!(seam = i, gap, a = %name(a), b = %name(b), "open seam when sewing ends");
+        // The gap of every pair along the seam, and where the widest one is: which part stayed open.
+        let pairs = &garment.seams[i].pairs;
+        let gaps: Vec<f64> = pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).collect();
+        let worst = gaps.iter().enumerate().fold(0, |w, (k, g)| if *g > gaps[w] { k } else { w });
+        let ([a, b], [wa, wb]) = (pairs[0], pairs[worst]);
+        let profile: Vec<String> = gaps.iter().map(|g| format!("{g:.1}")).collect();
+        tracing::debug!(seam = i, gap, a = %name(a), b = %name(b), worst, at_a = ?x[wa as usize],
+            at_b = ?x[wb as usize], gaps = %profile.join(" "), "open seam when sewing ends");
     }
 }

@@ -20,6 +20,9 @@ pub struct Model {
     pub bend: Vec<BendingStencil>,
     /// Sewing springs between nodes (empty once welded).
     pub springs: Vec<[u32; 2]>,
+    /// Per spring, the midpoint of its two ends where the spec placed them (the side of the body the seam
+    /// was drawn on: see `step::sewing_detour`).
+    pub spring_anchors: Vec<crate::math::Vec3>,
     pub pattern: BlockPattern,
     pub tri_blocks: Vec<[usize; 9]>,
     /// The bending Hessian for a unit stiffness, one scalar per block (block = scalar * I): it is constant.
@@ -141,6 +144,8 @@ impl Model {
         let spring_blocks =
             springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
         let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
+        let placed = weld.node_positions(&g.positions);
+        let spring_anchors = springs.iter().map(|s| (placed[s[0] as usize] + placed[s[1] as usize]) * 0.5).collect();
         let mut ignores_arms = vec![true; n];
         for (v, &node) in weld.node_of_vertex.iter().enumerate() {
             let panel = &g.panels[g.vertex_panel[v].0];
@@ -154,6 +159,7 @@ impl Model {
             rest,
             bend,
             springs,
+            spring_anchors,
             pattern,
             tri_blocks,
             bend_hessian,

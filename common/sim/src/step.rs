@@ -359,22 +359,48 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
 fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64) -> Vec<Option<Vec3>> {
     m.springs
         .par_iter()
-        .map(|s| {
+        .zip(&m.spring_anchors)
+        .map(|(s, &anchor)| {
             let without_arms = s.iter().all(|&i| m.ignores_arms[i as usize]);
-            sewing_detour(x[s[0] as usize], x[s[1] as usize], collider, without_arms, thickness)
+            sewing_detour(x[s[0] as usize], x[s[1] as usize], anchor, collider, without_arms, thickness)
         })
         .collect()
 }
 
 /// For a sewn pair `a`, `b` whose midpoint lies within the thickness of the body (or inside it), the straight
 /// pull would press both ends into the body: the two sides of an armpit, pulled across the arm root, wrap
-/// onto its front and back and never meet. Both ends are then pulled to the surface point nearest the
-/// midpoint, lifted out to twice the thickness, so they meet around the body.
-fn sewing_detour(a: Vec3, b: Vec3, collider: &dyn Collider, without_arms: bool, thickness: f64) -> Option<Vec3> {
+/// onto its front and back and never meet. Both ends are then pulled to a point on the surface, lifted out
+/// to twice the thickness, so they meet around the body. Which point: for a midpoint in the thickness band,
+/// the surface point nearest it; for a midpoint deep inside the body (deeper than a quarter of the pair's
+/// distance: the pair straddles a limb or the torso, where the chord of a pair lying on a curved surface
+/// dips in by far less), the surface point nearest `anchor`, the pair's midpoint as placed. That is the side of the body the seam
+/// was drawn on: the nearest point of a midpoint deep inside an arm is as often under it as over it, and a
+/// sleeve's top seam pulled under the arm, against its closed underarm seam, stayed open (GarmentCode
+/// sleeves, a skirt's side seam caught between the legs).
+fn sewing_detour(
+    a: Vec3,
+    b: Vec3,
+    anchor: Vec3,
+    collider: &dyn Collider,
+    without_arms: bool,
+    thickness: f64,
+) -> Option<Vec3> {
     let mid = (a + b) * 0.5;
     let pr = collider.proximity_where(without_arms, mid, thickness)?;
-    (pr.distance < thickness).then(|| mid + pr.normal * (2.0 * thickness - pr.distance))
+    if pr.distance >= thickness {
+        return None;
+    }
+    if -pr.distance > 0.25 * (a - b).length() {
+        if let Some(pa) = collider.proximity_where(without_arms, anchor, ANCHOR_LOOK_CM) {
+            return Some(anchor + pa.normal * (2.0 * thickness - pa.distance));
+        }
+    }
+    Some(mid + pr.normal * (2.0 * thickness - pr.distance))
 }
+
+/// How far (cm) [`sewing_detour`] looks for the body from a seam's placed midpoint: farther than any panel
+/// is placed from the body (an anchor with no body within it keeps the nearest-point detour).
+const ANCHOR_LOOK_CM: f64 = 100.0;
 
 /// Body corners poking through the cloth between its nodes (the case the 2021 check measures: body edges
 /// crossing the cloth) push the cloth triangle over them out to `clearance` along the corner's normal. The
@@ -574,18 +600,25 @@ mod tests {
     fn sewing_pulls_around_the_body_not_through_it() {
         let ball = Sphere { centre: Vec3::ZERO, radius: 10.0 };
         let t = 0.3;
-        // Ends on opposite sides of the ball, midpoint inside: pulled to just outside the nearest surface point.
+        let lifted = |dir: Vec3| dir * (10.0 + 2.0 * t);
+        // Ends on opposite sides of the ball, midpoint deep inside: pulled to just outside the surface point nearest
+        // where the seam was placed, on whichever side of the ball the midpoint is now.
         let (a, b) = (Vec3::new(-3.0, 2.0, 10.5), Vec3::new(3.0, 2.0, -10.5));
-        let target = sewing_detour(a, b, &ball, false, t).expect("a detour");
-        let dir = Vec3::new(0.0, 1.0, 0.0);
-        assert!((target - dir * (10.0 + 2.0 * t)).length() < 1e-9, "target {target:?}");
+        for (anchor, side) in [(Vec3::new(0.0, 25.0, 0.0), Vec3::Y), (Vec3::new(0.0, -14.0, 0.0), -Vec3::Y)] {
+            let target = sewing_detour(a, b, anchor, &ball, false, t).expect("a detour");
+            assert!((target - lifted(side)).length() < 1e-9, "anchor {anchor:?}: target {target:?}");
+        }
+        // No body near the placed midpoint: the surface point nearest the midpoint.
+        let far = Vec3::new(0.0, 0.0, 500.0);
+        let target = sewing_detour(a, b, far, &ball, false, t).expect("a detour");
+        assert!((target - lifted(Vec3::Y)).length() < 1e-9, "target {target:?}");
         // Ends whose straight path stays clear of the body: no detour.
         let (a, b) = (Vec3::new(-3.0, 12.0, 1.0), Vec3::new(3.0, 12.0, -1.0));
-        assert_eq!(sewing_detour(a, b, &ball, false, t), None);
-        // A closing pair lying on the surface: its midpoint dips into the thickness band, so it is pulled to
-        // twice the thickness out, never into the ball.
+        assert_eq!(sewing_detour(a, b, -Vec3::Y * 14.0, &ball, false, t), None);
+        // A closing pair lying on the surface: its midpoint dips just inside, so it is pulled to twice the
+        // thickness out there, never into the ball nor around it, wherever it was placed.
         let (a, b) = (Vec3::new(3.0, 9.85, 0.0), Vec3::new(-3.0, 9.85, 0.0));
-        let target = sewing_detour(a, b, &ball, false, t).expect("a detour");
-        assert!(target.length() > 10.0 + t, "target {target:?}");
+        let target = sewing_detour(a, b, -Vec3::Y * 14.0, &ball, false, t).expect("a detour");
+        assert!(target.length() > 10.0 + t && target.y > 0.0, "target {target:?}");
     }
 }
