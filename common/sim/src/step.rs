@@ -3,7 +3,7 @@
 //! constrain the normal velocity inside the solve, friction is applied from the constraint impulse.
 
 use crate::cg::{solve, CgStats, Filter};
-use crate::collider::Collider;
+use crate::collider::{Collider, Proximity};
 use crate::config::Material;
 use crate::math::{outer, Mat3, Vec3};
 use crate::membrane::{evaluate, MembraneMaterial};
@@ -372,10 +372,10 @@ fn sewing_detours(m: &Model, x: &[Vec3], collider: &dyn Collider, thickness: f64
 /// onto its front and back and never meet. Both ends are then pulled to a point on the surface, lifted out
 /// to twice the thickness, so they meet around the body. Which point: for a midpoint in the thickness band,
 /// the surface point nearest it; for a midpoint deep inside the body (deeper than a quarter of the pair's
-/// distance: the pair straddles a limb or the torso, where the chord of a pair lying on a curved surface
-/// dips in by far less), the surface point nearest `anchor`, the pair's midpoint as placed. That is the side of the body the seam
-/// was drawn on: the nearest point of a midpoint deep inside an arm is as often under it as over it, and a
-/// sleeve's top seam pulled under the arm, against its closed underarm seam, stayed open (GarmentCode
+/// distance: the pair straddles a limb or the torso; the chord of a pair lying on a curved surface dips in
+/// far less), the surface point nearest `anchor`, the pair's midpoint as placed. That is the side of the
+/// body the seam was drawn on: the point nearest a midpoint deep inside an arm is as often under it as over
+/// it, and a sleeve's top seam pulled under the arm, against its underarm seam, stayed open (GarmentCode
 /// sleeves, a skirt's side seam caught between the legs).
 fn sewing_detour(
     a: Vec3,
@@ -385,17 +385,15 @@ fn sewing_detour(
     without_arms: bool,
     thickness: f64,
 ) -> Option<Vec3> {
+    let lifted = |p: Vec3, pr: Proximity| p + pr.normal * (2.0 * thickness - pr.distance);
     let mid = (a + b) * 0.5;
     let pr = collider.proximity_where(without_arms, mid, thickness)?;
     if pr.distance >= thickness {
         return None;
     }
-    if -pr.distance > 0.25 * (a - b).length() {
-        if let Some(pa) = collider.proximity_where(without_arms, anchor, ANCHOR_LOOK_CM) {
-            return Some(anchor + pa.normal * (2.0 * thickness - pa.distance));
-        }
-    }
-    Some(mid + pr.normal * (2.0 * thickness - pr.distance))
+    let straddles = -pr.distance > 0.25 * (a - b).length();
+    let at_anchor = straddles.then(|| collider.proximity_where(without_arms, anchor, ANCHOR_LOOK_CM)).flatten();
+    Some(at_anchor.map_or_else(|| lifted(mid, pr), |pa| lifted(anchor, pa)))
 }
 
 /// How far (cm) [`sewing_detour`] looks for the body from a seam's placed midpoint: farther than any panel
@@ -601,8 +599,8 @@ mod tests {
         let ball = Sphere { centre: Vec3::ZERO, radius: 10.0 };
         let t = 0.3;
         let lifted = |dir: Vec3| dir * (10.0 + 2.0 * t);
-        // Ends on opposite sides of the ball, midpoint deep inside: pulled to just outside the surface point nearest
-        // where the seam was placed, on whichever side of the ball the midpoint is now.
+        // Ends on opposite sides of the ball, midpoint deep inside: pulled to just outside the surface point
+        // nearest where the seam was placed, on whichever side of the ball the midpoint is now.
         let (a, b) = (Vec3::new(-3.0, 2.0, 10.5), Vec3::new(3.0, 2.0, -10.5));
         for (anchor, side) in [(Vec3::new(0.0, 25.0, 0.0), Vec3::Y), (Vec3::new(0.0, -14.0, 0.0), -Vec3::Y)] {
             let target = sewing_detour(a, b, anchor, &ball, false, t).expect("a detour");
