@@ -257,18 +257,44 @@ fn a_graded_design_records_its_factors_and_follows_its_body() {
         let g = &spec["properties"]["grading"];
         let record = read_json(&p.join(format!("{name}_body.json")));
         assert_eq!(g["body"], record, "{name}: the grading names the body");
-        // A skirt covers the hip station only: its width follows the hips (97 of the default 104.6 cm).
-        let h = g["horizontal"].as_f64().unwrap();
-        let want = record["measurements"]["hips"].as_f64().unwrap() / 104.6;
-        assert!((h - want).abs() < 1e-9, "{name}: horizontal {h}, hips ratio {want}");
-        assert!(g["vertical"].as_f64().unwrap() > 1.05, "{name}: a tall man's skirt is longer");
-        // The same design ungraded: every vertex scaled by the factors.
-        let ungraded = read_json(&plain.join(&name).join("specification.json"));
-        let (a, b) =
-            (&spec["pattern"]["panels"]["front"]["vertices"], &ungraded["pattern"]["panels"]["front"]["vertices"]);
-        for (va, vb) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
-            assert!((va[0].as_f64().unwrap() - h * vb[0].as_f64().unwrap()).abs() < 1e-9, "{name}");
+        // The horizontal factors are the girth ratios at the hip, waist and bust stations of the default body.
+        let m = &record["measurements"];
+        let profile: Vec<(f64, f64)> = g["horizontal"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+            .collect();
+        let want = [("hips", -31.0, 104.6), ("waist", -4.0, 81.2), ("bust", 7.0, 96.9)];
+        assert_eq!(profile.len(), 3, "{name}");
+        for ((y, f), (key, wy, default)) in profile.iter().zip(want) {
+            assert_eq!(*y, wy, "{name}: the {key} station");
+            let r = m[key].as_f64().unwrap() / default;
+            assert!((f - r).abs() < 1e-9, "{name}: {key} factor {f}, ratio {r}");
         }
+        let at = |y: f64| {
+            let k = profile.windows(2).position(|w| y <= w[1].0).unwrap_or(1);
+            let ((ya, fa), (yb, fb)) = (profile[k], profile[k + 1]);
+            fa + (y.clamp(ya, yb) - ya) / (yb - ya) * (fb - fa)
+        };
+        assert!(g["vertical"].as_f64().unwrap() > 1.05, "{name}: a tall man's skirt is longer");
+        // The same design ungraded: each vertex scaled by the factor at the height it was placed at (the
+        // skirt's front is not rotated): the hem below the hips by the hips, the waist between hips and waist.
+        let ungraded = read_json(&plain.join(&name).join("specification.json"));
+        let (pa, pb) = (&spec["pattern"]["panels"]["front"], &ungraded["pattern"]["panels"]["front"]);
+        assert_eq!(pb["rotation"], json!([0.0, 0.0, 0.0]), "{name}");
+        let ty = pb["translation"][1].as_f64().unwrap();
+        let mut hem = 0;
+        for (va, vb) in pa["vertices"].as_array().unwrap().iter().zip(pb["vertices"].as_array().unwrap()) {
+            let y = ty + vb[1].as_f64().unwrap();
+            let f = at(y);
+            if y <= -31.0 {
+                assert_eq!(f, profile[0].1, "{name}");
+                hem += 1;
+            }
+            assert!((va[0].as_f64().unwrap() - f * vb[0].as_f64().unwrap()).abs() < 1e-9, "{name} at y {y}");
+        }
+        assert_eq!(hem, 2, "{name}: the hem's two corners lie below the hips");
         assert!(ungraded["properties"].get("grading").is_none());
     }
 }

@@ -197,6 +197,13 @@ pub struct SimConfig {
     /// the static rule. At 200 all four come to rest in 31-88 steps.
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
+    /// A drape not at rest after this many draping steps solves ten times more tightly from then on. The
+    /// error a solve leaves can feed a slow swing through friction: a flared denim skirt swung at 1.5 s
+    /// periods for 600 steps (its kinetic energy growing from 0.03 to 2.7 within a swing, where air damping
+    /// alone takes it down by e^-4 a second), still swinging with the tangential friction off, at rest in 53
+    /// steps with the body friction off and in 58 at the tighter tolerance. Tight from the first step, the
+    /// built-in templates draped 40 % slower in denim; most drapes come to rest well before this.
+    pub cg_tighten_after_steps: usize,
     pub material: Material,
     /// The fabric per garment (`"fabric"` in the JSON: a preset name, `{"choose": [...]}`, or properties set
     /// or drawn log-uniform, on top of a preset or of `material`); none = `material` as it is. Resolved per
@@ -237,6 +244,7 @@ impl Default for SimConfig {
             floor: true,
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,
+            cg_tighten_after_steps: 100,
             material: Material::default(),
             fabric: None,
             thresholds: Thresholds::default(),

@@ -218,6 +218,9 @@ pub fn drape_observed(
                 p.material.membrane = membrane;
                 p.gravity = cfg.gravity;
             }
+            if log.steps == cfg.cg_tighten_after_steps {
+                p.cg_tolerance = 0.1 * cfg.draping_cg_tolerance();
+            }
             let r = step(&model, &mut state, collider, &p, &mut ws);
             log.steps += 1;
             log.record(&r);
@@ -275,6 +278,9 @@ pub fn drape_observed(
             break;
         }
     }
+    if !log.reached_static && tracing::enabled!(tracing::Level::DEBUG) {
+        log_moving_panels(garment, &vx, &vv, cfg.static_speed);
+    }
     for &[a, b] in &pairs {
         let (pa, pb) = (vx[a as usize], vx[b as usize]);
         if (pa - pb).length() > cfg.thresholds.seam_gap_cm {
@@ -289,6 +295,23 @@ pub fn drape_observed(
     let positions = weld.node_positions(&vx);
     log.wall_seconds = start.elapsed().as_secs_f64();
     Ok(Drape { weld, positions, start_positions, log })
+}
+
+/// Debug log of where a drape that did not come to rest still moves: per panel, its vertices faster than
+/// `speed` (cm/s), their centre and their mean and largest speed.
+fn log_moving_panels(garment: &Garment, x: &[Vec3], v: &[Vec3], speed: f64) {
+    for (k, panel) in garment.panels.iter().enumerate() {
+        let moving: Vec<usize> =
+            (0..x.len()).filter(|&i| garment.vertex_panel[i].0 == k && v[i].length() > speed).collect();
+        if moving.is_empty() {
+            continue;
+        }
+        let n = moving.len() as f64;
+        let centre = moving.iter().map(|&i| x[i]).fold(Vec3::ZERO, |a, b| a + b) / n;
+        let mean = moving.iter().map(|&i| v[i].length()).sum::<f64>() / n;
+        let max = moving.iter().map(|&i| v[i].length()).fold(0.0, f64::max);
+        tracing::debug!(panel = %panel.name, moving = moving.len(), ?centre, mean, max, "still moving");
+    }
 }
 
 /// Debug log of the seams (by their panels) left widest open when sewing ends.
