@@ -206,7 +206,8 @@ pub struct BodyMeasurementArgs {
 pub struct AssembleArgs {
     /// Spec (or template) JSON.
     pub spec: PathBuf,
-    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    /// Body OBJ (any units by the 2021 rule), or a `<name>_body.json` record: our body rebuilt from it, the
+    /// garment placed by its measurements as the farm places it; default: our built-in body.
     #[arg(long)]
     pub body: Option<PathBuf>,
     /// Output folder (created if missing).
@@ -224,7 +225,8 @@ pub struct AssembleArgs {
 pub struct DrapeArgs {
     /// Spec (or template) JSON.
     pub spec: PathBuf,
-    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    /// Body OBJ (any units by the 2021 rule), or a `<name>_body.json` record: our body rebuilt from it, the
+    /// garment placed by its measurements as the farm places it; default: our built-in body.
     #[arg(long)]
     pub body: Option<PathBuf>,
     /// Simulation settings: our JSON (see ARCHITECTURE.md) or a 2021 sim-props file.
@@ -460,7 +462,8 @@ pub struct ScanArgs {
 pub struct RenderArgs {
     /// Garment OBJ (`<name>_sim.obj` gives `<name>_camera_front.png` and `<name>_camera_back.png`).
     pub mesh: PathBuf,
-    /// Body OBJ (any units by the 2021 rule); default: our built-in body.
+    /// Body OBJ (any units by the 2021 rule), or a `<name>_body.json` record: our body rebuilt from it, the
+    /// garment placed by its measurements as the farm places it; default: our built-in body.
     #[arg(long)]
     pub body: Option<PathBuf>,
     /// Colour the garment by these labels (one per OBJ vertex), with the 2021 viewer's palette.

@@ -300,6 +300,39 @@ fn a_graded_design_records_its_factors_and_follows_its_body() {
 }
 
 #[test]
+fn drape_on_a_body_record_repeats_the_farms_drape_bit_for_bit() {
+    // The farm places a garment by its sampled body's measurements; an OBJ carries none, so only the record
+    // (`--body <name>_body.json`) gives the same start and the same drape.
+    let dir = tempfile::tempdir().unwrap();
+    let sim = json!({"resolution_cm": 3.0, "fabric": "cotton_jersey"});
+    let body = json!({"sample": {"sex": "male", "hips": [96, 98], "height": [185, 186]}, "grade": true});
+    let c = json!({"seed": 2, "templates": [{"builtin": "skirt_flared", "count": 1}], "stages": ["sample", "drape"],
+        "body": body, "sim": sim});
+    let (cfg, sim_file) = (dir.path().join("run.json"), dir.path().join("sim.json"));
+    std::fs::write(&cfg, c.to_string()).unwrap();
+    std::fs::write(&sim_file, sim.to_string()).unwrap();
+    let out = dir.path().join("out");
+    assert_eq!(garmentfarm(&["run", cfg.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 0);
+    let point = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().path()).find(|p| p.is_dir()).unwrap();
+    let name = point.file_name().unwrap().to_string_lossy().into_owned();
+    let farm = std::fs::read(point.join(format!("{name}_sim.obj"))).unwrap();
+    let (spec, record) = (point.join("specification.json"), point.join(format!("{name}_body.json")));
+    let redrape = |body: &Path, to: &str| {
+        let o = dir.path().join(to);
+        let args = ["drape", spec.to_str().unwrap(), "--body", body.to_str().unwrap(), "--sim"];
+        assert_eq!(garmentfarm(&[&args[..], &[sim_file.to_str().unwrap(), "-o", o.to_str().unwrap()]].concat()), 0);
+        std::fs::read(o.join(format!("{name}_sim.obj"))).unwrap()
+    };
+    assert!(redrape(&record, "from_record") == farm, "{name}: the record's drape is the farm's");
+    let obj = dir.path().join("body.obj");
+    assert_eq!(garmentfarm(&["body", "--from", record.to_str().unwrap(), "-o", obj.to_str().unwrap()]), 0);
+    assert!(
+        redrape(&obj, "from_obj") != farm,
+        "{name}: on the bare mesh the panels start where the default body has them"
+    );
+}
+
+#[test]
 fn body_from_a_bad_record_is_refused_naming_the_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("body.obj");

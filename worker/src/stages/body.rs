@@ -73,10 +73,12 @@ impl Body {
     }
 }
 
-/// Load `path` (any OBJ; x100 below 2.2 units tall, x0.1 above 220) or build our default body.
+/// Load `path` (any OBJ; x100 below 2.2 units tall, x0.1 above 220; or a `<name>_body.json` record, our body
+/// rebuilt from it, which garments are placed by as the farm places them) or build our default body.
 pub fn load(path: Option<&Path>) -> Result<Body, StageError> {
     match path {
         None => Ok(Body { ours: true, ..Body::from_mesh("default body".into(), &gf_body::default_body()) }),
+        Some(p) if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) => load_record(p),
         Some(p) => {
             let b = gf_body::load_obj(p).map_err(|e| StageError::input(e.to_string()))?;
             for w in &b.warnings {
