@@ -26,7 +26,23 @@ impl Engine {
     fn open(&self) -> SharedStore {
         match self {
             Engine::Memory(m) => Arc::new(m.clone()),
-            Engine::Sled(p) => Arc::new(SledStore::open(p).unwrap()),
+            Engine::Sled(p) => Arc::new(open_sled(p)),
+        }
+    }
+}
+
+/// Open the sled store at `p`. sled 0.34 lets its file lock go when the last handle to the database drops;
+/// a store just closed (or handed to a refused `Farm::open`) can still be held by a thread that is finishing,
+/// so a reopen within the same process waits for the lock, up to 10 s, instead of failing at once.
+fn open_sled(p: &Path) -> SledStore {
+    let start = std::time::Instant::now();
+    loop {
+        match SledStore::open(p) {
+            Ok(s) => return s,
+            Err(e) if e.to_string().contains("could not acquire lock") && start.elapsed().as_secs() < 10 => {
+                std::thread::sleep(std::time::Duration::from_millis(20))
+            }
+            Err(e) => panic!("{}: {e}", p.display()),
         }
     }
 }
