@@ -28,17 +28,7 @@ pub struct Grading {
 impl Grading {
     /// Horizontal factor at default-body height `y` (cm): linear between the stations, constant beyond.
     pub fn horizontal_at(&self, y: f64) -> f64 {
-        let h = &self.horizontal;
-        if y <= STATIONS[0] {
-            return h[0];
-        }
-        for k in 0..2 {
-            if y <= STATIONS[k + 1] {
-                let u = (y - STATIONS[k]) / (STATIONS[k + 1] - STATIONS[k]);
-                return h[k] + u * (h[k + 1] - h[k]);
-            }
-        }
-        h[2]
+        gf_body::station_factor(self.horizontal, y)
     }
 }
 

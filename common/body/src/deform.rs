@@ -31,6 +31,22 @@ pub(crate) const INNER_THIGH_X: f64 = 1.0;
 /// Hand thickness never drops below this half-extent (cm): thinner would fall between grid points.
 pub(crate) const MIN_HAND_HALF_CM: f64 = 1.1;
 
+/// The factor at default height `y` (cm) of factors `f` given at the hip, waist and bust stations: linear
+/// between them by height, constant below the hips and above the bust. Garments are placed (above the bust,
+/// the shoulder width takes over) and graded by it.
+pub fn station_factor(f: [f64; 3], y: f64) -> f64 {
+    let lerp = |a: f64, b: f64, u: f64| a + (b - a) * u.clamp(0.0, 1.0);
+    if y <= HIP_Y {
+        f[0]
+    } else if y <= WAIST_Y {
+        lerp(f[0], f[1], (y - HIP_Y) / (WAIST_Y - HIP_Y))
+    } else if y <= BUST_Y {
+        lerp(f[1], f[2], (y - WAIST_Y) / (BUST_Y - WAIST_Y))
+    } else {
+        f[2]
+    }
+}
+
 /// The deformation for one set of measurements.
 #[derive(Debug)]
 pub(crate) struct Deform {
@@ -157,14 +173,8 @@ impl Deform {
         }
         // Torso factors between the landmark stations by height (the ring tables interpolate by girth; by
         // height is close enough for a panel placed a few centimetres off the body).
-        let lerp = |a: f64, b: f64, u: f64| a + (b - a) * u.clamp(0.0, 1.0);
-        let (fx, fz) = if y <= HIP_Y {
-            (self.hips, self.hips)
-        } else if y <= WAIST_Y {
-            let f = lerp(self.hips, self.waist, (y - HIP_Y) / (WAIST_Y - HIP_Y));
-            (f, f)
-        } else if y <= BUST_Y {
-            let f = lerp(self.waist, self.bust, (y - WAIST_Y) / (BUST_Y - WAIST_Y));
+        let (fx, fz) = if y <= BUST_Y {
+            let f = station_factor([self.hips, self.waist, self.bust], y);
             (f, f)
         } else {
             (self.chest_x.eval(y.min(CHEST_TOP_Y)), self.bust)

@@ -47,7 +47,7 @@ mod section;
 mod self_intersection;
 mod shape;
 
-pub use deform::{BUST_Y, FLOOR_Y, HIP_Y, WAIST_Y};
+pub use deform::{station_factor, BUST_Y, FLOOR_Y, HIP_Y, WAIST_Y};
 pub use error::{BodyError, BodyWarning, MeshDefect};
 pub use generate::{default_body, generate, place_for, GRID_STEP_CM};
 pub use load::{load_obj, unit_scale, LoadedBody};
