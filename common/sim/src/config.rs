@@ -148,6 +148,9 @@ pub struct SimConfig {
     /// 5-8x, and that stretched cloth fed a motion that never came to rest (the dress). Soft, the whole
     /// garment stretches to close them.
     pub sewing_softening: f64,
+    /// Softest factor sewing may go down to: when the seams stall at the full pull and still farther apart
+    /// than `resolution_cm`, the factor halves (after 10 stalled steps), down to this.
+    pub sewing_min_softening: f64,
     /// Draping steps over which the softened membrane regains its stiffness (geometrically; the static rule
     /// waits for them). Gravity is on meanwhile: stiffening without it let tight tops ride up their hips and
     /// fold at the waist; slower (20 steps) let skirts held by their hips slide off.
@@ -162,6 +165,11 @@ pub struct SimConfig {
     pub sewing_damping_factor: f64,
     /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
     pub sewing_max_speed: f64,
+    /// Stiffness (1/s^2) of the hold that keeps the garment at its placed height while sewing (critically
+    /// damped; 0 = no hold; see `gf_sim::step::Hold`). Without it, frictionless sewing let the body squeeze
+    /// a tight garment along itself: a low-rise pair of trousers 72 cm around at 90 cm hips slid 30 cm down
+    /// the thighs with gravity still off, its crotch seams never closed and it `slid_off`.
+    pub sewing_hold_stiffness: f64,
     /// CG iteration cap while sewing: panels on their way need no accurate solve, and sewing is most of the
     /// steps.
     pub sewing_cg_max_iterations: usize,
@@ -226,10 +234,12 @@ impl Default for SimConfig {
             sewing_force_cap: 0.1,
             sewing_max_pull: 8.0,
             sewing_softening: 0.1,
+            sewing_min_softening: 0.0125,
             stiffening_steps: 8,
             stiffening_gravity_exponent: 0.5,
             sewing_damping_factor: 0.1,
             sewing_max_speed: 40.0,
+            sewing_hold_stiffness: 36.0,
             sewing_cg_max_iterations: 100,
             max_steps: 600,
             min_steps: 20,
@@ -292,6 +302,15 @@ impl SimConfig {
     /// projected out through the cloth over them: on at the reference templates' defaults, 9 of 10 are clean
     /// in `cotton_shirting` (4 off) and 7 of 10 in `silk_chiffon` (2 off). On for the knits, it held
     /// GarmentCode seams apart while sewing (3 of 30 shared designs in `cotton_jersey` failed).
+    /// The sewing hold for a garment in this state: at its current (placed) height, critically damped.
+    pub fn sewing_hold(&self, mass: &[f64], state: &crate::step::State) -> Option<crate::step::Hold> {
+        (self.sewing_hold_stiffness > 0.0).then(|| crate::step::Hold {
+            target_y: crate::step::Hold::mean(mass, &state.x),
+            stiffness: self.sewing_hold_stiffness,
+            damping: 2.0 * self.sewing_hold_stiffness.sqrt(),
+        })
+    }
+
     pub fn second_contact_solve_while_sewing(&self) -> bool {
         self.stiffness_factor() >= 3.0
     }

@@ -72,6 +72,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         static_friction: gravity > 0.0,
         stick_speed: 0.5 * cfg.static_speed,
         second_contact_solve: gravity > 0.0 || cfg.second_contact_solve_while_sewing(),
+        hold: None,
     }
 }
 
@@ -121,10 +122,11 @@ pub fn drape_observed(
     p.cg_tolerance = cfg.cg_tolerance;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
+    p.hold = cfg.sewing_hold(&sew.mass, &state);
     // A soft membrane while sewing: a tight fit stretches as a whole to close its seams, instead of the
     // weld stretching the edges next to them (see `SimConfig::sewing_softening`).
     let membrane = p.material.membrane;
-    let softness = cfg.sewing_softening;
+    let mut softness = cfg.sewing_softening;
     p.material.membrane = membrane.softened(softness);
     let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
     let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
@@ -168,6 +170,13 @@ pub fn drape_observed(
             p.spring_force_cap = cfg.sewing_force_cap * pull;
             best_step = log.sewing_steps;
             tracing::debug!(pull, gap = g, "sewing stalled: stronger pull");
+        } else if g > cfg.resolution_cm && softness > cfg.sewing_min_softening && stalled >= 10 {
+            // Still stalled at full pull: the whole fit is too tight for the pull, so the membrane softens
+            // further and the garment stretches as a whole instead of at the weld.
+            softness = (0.5 * softness).max(cfg.sewing_min_softening);
+            p.material.membrane = membrane.softened(softness);
+            best_step = log.sewing_steps;
+            tracing::debug!(softness, gap = g, "sewing stalled: softer membrane");
         } else if g < cfg.weld_max_gap_cm && stalled >= patience {
             break;
         }

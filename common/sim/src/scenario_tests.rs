@@ -179,3 +179,66 @@ fn lower_body_cloth_passes_through_the_arms_and_other_cloth_does_not() {
     let free = run(&g, &NoCollider, &cfg, 40);
     assert_eq!(through.x, free.x, "the arms do not touch lower-body cloth");
 }
+
+#[test]
+fn the_sewing_hold_brings_a_pushed_garment_back_to_its_height_and_leaves_one_there_alone() {
+    let g = sheet(20.0, 0.0, 2.0);
+    let cfg = SimConfig::default();
+    let weld = WeldMap::identity(g.uv.len());
+    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let at_rest = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+    let hold = cfg.sewing_hold(&m.mass, &at_rest).expect("the default config holds");
+    assert!(hold.target_y.abs() < 1e-12 && hold.acceleration(&m.mass, &at_rest).abs() < 1e-12);
+    // Pushed down at 30 cm/s with gravity off: a free sheet would drift 30 cm in a second; held, it is back
+    // at its height within 1 mm after two seconds (critically damped at 6 rad/s), and still flat.
+    let mut s = State { x: g.positions.clone(), v: vec![Vec3::new(0.0, -30.0, 0.0); m.n] };
+    let mut ws = Workspace::new(&m);
+    let p = StepParams { hold: Some(hold), ..params(&cfg, 0.0) };
+    let mut lowest = 0.0f64;
+    for _ in 0..60 {
+        step(&m, &mut s, &NoCollider, &p, &mut ws);
+        lowest = lowest.min(crate::step::Hold::mean(&m.mass, &s.x));
+    }
+    let y = crate::step::Hold::mean(&m.mass, &s.x);
+    assert!(y.abs() < 0.1, "mean height {y} after 2 s");
+    assert!(lowest < -0.5, "the push moved it first ({lowest})");
+    assert!(s.x.iter().all(|x| (x.y - y).abs() < 1e-6), "the hold accelerates every node alike");
+}
+
+#[test]
+fn the_second_contact_solve_stops_nodes_that_only_the_solve_moves_toward_the_body() {
+    // A stiff vertical sheet (denim), its bottom edge 0.5 cm above a floor (contact band 0.3 cm), hit on its
+    // top edge at 300 cm/s downward. Neither prediction sees the bottom edge move (its neighbours are at rest),
+    // but the stiff solve carries the blow through the whole sheet: the bottom edge would go 1 cm down in
+    // this step. The second solve constrains it; without it, it runs on into the floor.
+    let text = r#"{"pattern": {"panels": {"sheet": {"vertices": [[0, 0], [20, 0], [20, 20], [0, 20]],
+        "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+        "translation": [-10, 0.5, 0], "rotation": [0, 0, 0]}}, "stitches": []},
+        "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
+    let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
+    let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+    let mut cfg = SimConfig::default();
+    cfg.material = crate::fabric::preset("denim").unwrap().apply(&cfg.material);
+    let weld = WeldMap::identity(g.uv.len());
+    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let top = g.positions.iter().map(|x| x.y).fold(f64::MIN, f64::max);
+    let bottom: Vec<usize> = (0..m.n).filter(|&i| g.positions[i].y < 0.5 + 1e-9).collect();
+    assert!(bottom.len() >= 5);
+    let floor = Floor { height: 0.0 };
+    let slowest_bottom = |second: bool| {
+        let mut s = State {
+            x: g.positions.clone(),
+            v: g.positions.iter().map(|x| Vec3::new(0.0, if x.y > top - 1e-9 { -300.0 } else { 0.0 }, 0.0)).collect(),
+        };
+        let mut ws = Workspace::new(&m);
+        let p = StepParams { second_contact_solve: second, ..params(&cfg, 0.0) };
+        let r = step(&m, &mut s, &floor, &p, &mut ws);
+        (bottom.iter().map(|&i| s.v[i].y).fold(f64::INFINITY, f64::min), r.contacts)
+    };
+    let (without, contacts_without) = slowest_bottom(false);
+    let (with, contacts_with) = slowest_bottom(true);
+    assert_eq!(contacts_without, 0, "no prediction saw the bottom edge coming");
+    assert!(without < -10.0, "the blow reaches the bottom edge: {without} cm/s");
+    assert!(contacts_with >= bottom.len(), "{contacts_with} contacts");
+    assert!(with >= -1e-6, "the bottom edge still approaches the floor at {with} cm/s");
+}

@@ -40,6 +40,36 @@ pub struct StepParams {
     pub stick_speed: f64,
     /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
     pub second_contact_solve: bool,
+    /// Hold the garment's height while sewing (see [`Hold`]).
+    pub hold: Option<Hold>,
+}
+
+/// A hand holding the garment at its height: every node gets the same vertical acceleration
+/// `-stiffness (y - target_y) - damping v_y`, with `y` and `v_y` the garment's mass-weighted mean height and
+/// vertical speed. Seams are internal forces and move no mean, so the hold never fights them; it only stops
+/// the body's contacts from squeezing a tight garment along the body (off the hips, down the thighs) while
+/// there is no friction. Explicit: stable while `stiffness h^2` and `damping h` are well below 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hold {
+    pub target_y: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+impl Hold {
+    /// Vertical acceleration (cm/s^2) the hold gives every node of a garment with these masses and state.
+    pub fn acceleration(&self, mass: &[f64], state: &State) -> f64 {
+        -self.stiffness * (Self::mean(mass, &state.x) - self.target_y) - self.damping * Self::mean(mass, &state.v)
+    }
+
+    /// Mass-weighted mean of the vertical components (0 for no mass).
+    pub fn mean(mass: &[f64], values: &[Vec3]) -> f64 {
+        let total: f64 = mass.iter().sum();
+        if total <= 0.0 {
+            return 0.0;
+        }
+        mass.iter().zip(values).map(|(m, x)| m * x.y).sum::<f64>() / total
+    }
 }
 
 /// A node's contact with the body, carried from one step to the next.
@@ -177,11 +207,12 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     for i in 0..n {
         ws.a.blocks[m.diag_blocks[i]] += Mat3::IDENTITY * (m.mass[i] * (1.0 + h * mat.air_damping));
     }
-    // b = h (f - alpha M v - beta K v + M g) - h^2 (K v + S v)
+    // b = h (f - alpha M v - beta K v + M (g + hold)) - h^2 (K v + S v)
+    let down = p.hold.map_or(0.0, |hold| hold.acceleration(&m.mass, state)) - p.gravity;
     let mut b: Vec<Vec3> = (0..n)
         .map(|i| {
             let f = force[i] - state.v[i] * (mat.air_damping * m.mass[i]) - kv[i] * mat.stiffness_damping
-                + Vec3::new(0.0, -p.gravity * m.mass[i], 0.0);
+                + Vec3::new(0.0, down * m.mass[i], 0.0);
             f * h - kv[i] * (h * h)
         })
         .collect();
