@@ -122,13 +122,15 @@ pub struct WorkerArgs {
     pub tls_domain: Option<String>,
 }
 
+/// The run that `status` and `requeue` read or change: a running coordinator, or the dataset folder of a
+/// run (with `requeue`, a stopped or finished run is reopened and its tasks run here).
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("source").required(true).args(["coordinator", "data"])))]
-pub struct StatusArgs {
-    /// Ask a running coordinator.
+pub struct RunTarget {
+    /// A running coordinator (`requeue`: its workers run the tasks; the shared token is needed).
     #[arg(long)]
     pub coordinator: Option<String>,
-    /// Read the run of this dataset folder (its database, or the status file its coordinator keeps).
+    /// The dataset folder of a run (`status`: its database, or the status file its running coordinator
+    /// keeps; `requeue`: a stopped or finished run, reopened to run the tasks here).
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// Database folder (with --data; default: beside the dataset folder).
@@ -139,6 +141,13 @@ pub struct StatusArgs {
     /// CA certificate for an https coordinator.
     #[arg(long)]
     pub tls_ca: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["coordinator", "data"])))]
+pub struct StatusArgs {
+    #[command(flatten)]
+    pub run: RunTarget,
     /// List every task (default: only tasks with errors and dead letters).
     #[arg(long)]
     pub tasks: bool,
@@ -197,20 +206,8 @@ pub struct BenchCrashArgs {
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("target").required(true).args(["coordinator", "data"])))]
 pub struct RequeueArgs {
-    /// Ask a running coordinator (its workers run the tasks; the shared token is needed).
-    #[arg(long)]
-    pub coordinator: Option<String>,
-    /// The dataset folder of a stopped or finished run: its run is reopened and the tasks run here.
-    #[arg(long)]
-    pub data: Option<PathBuf>,
-    /// Database folder (with --data; default: beside the dataset folder).
-    #[arg(long)]
-    pub db: Option<PathBuf>,
     #[command(flatten)]
-    pub token: TokenArgs,
-    /// CA certificate for an https coordinator.
-    #[arg(long)]
-    pub tls_ca: Option<PathBuf>,
+    pub run: RunTarget,
     /// The stage whose tasks run again: drape, scan or render (later stages of the garment follow).
     #[arg(long)]
     pub stage: String,

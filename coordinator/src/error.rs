@@ -44,21 +44,13 @@ impl From<gf_pattern::FileError> for CommandError {
     }
 }
 
-impl From<crate::dataset::DatasetError> for CommandError {
-    fn from(e: crate::dataset::DatasetError) -> Self {
-        match e {
-            crate::dataset::DatasetError::Input(m) => Self::Input(m),
-            crate::dataset::DatasetError::Io { path, source } => Self::Io { path, source },
-        }
-    }
-}
 
-impl From<crate::farm::FarmError> for CommandError {
-    fn from(e: crate::farm::FarmError) -> Self {
+impl From<gf_dataset::Error> for CommandError {
+    fn from(e: gf_dataset::Error) -> Self {
         match e {
-            crate::farm::FarmError::Input(m) => Self::Input(m),
-            crate::farm::FarmError::Io { path, source } => Self::Io { path, source },
-            crate::farm::FarmError::Other(m) => Self::Other(anyhow::anyhow!(m)),
+            gf_dataset::Error::Input(m) => Self::Input(m),
+            gf_dataset::Error::Io { path, source } => Self::Io { path, source },
+            gf_dataset::Error::Other(m) => Self::Other(anyhow::anyhow!(m)),
         }
     }
 }
@@ -81,12 +73,3 @@ impl From<gf_render::SettingsError> for CommandError {
     }
 }
 
-impl From<gf_worker::stages::StageError> for CommandError {
-    fn from(e: gf_worker::stages::StageError) -> Self {
-        match e {
-            gf_worker::stages::StageError::Input(m) => Self::Input(m),
-            gf_worker::stages::StageError::Io { path, source } => Self::Io { path, source },
-            gf_worker::stages::StageError::Other(m) => Self::Other(anyhow::anyhow!(m)),
-        }
-    }
-}

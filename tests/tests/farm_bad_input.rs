@@ -288,11 +288,12 @@ fn complete_and_lease_is_owned_by_the_leasing_worker_and_a_refused_one_leases_no
     let next = r.lease.unwrap().task.expect("the next task").task.unwrap();
     assert_ne!(next.garment, t.garment);
     assert_eq!(s.leased(), 1);
-    // A retry of that call (its answer lost) is a duplicate, changes nothing, and finds nothing left to lease.
+    // A retry of that call (its answer lost) is a duplicate, changes nothing, and gets the same task again.
     let r = s.rt.block_on(owner.complete_and_lease(fused(&t, "w9", "w9"))).unwrap().into_inner();
     assert!(r.complete.unwrap().duplicate);
-    let l = r.lease.unwrap();
-    assert!(l.task.is_none() && !l.run_complete, "{l:?}");
+    let again = r.lease.unwrap().task.expect("the same task");
+    assert_eq!(again.task.unwrap(), next);
+    assert_eq!(s.leased(), 1);
     // The next task is w9's: w8 cannot deliver it, w9 can, and then the run is complete.
     assert_eq!(code(s.rt.block_on(other.complete_and_lease(fused(&next, "w8", "w8")))), Code::PermissionDenied);
     let r = s.rt.block_on(owner.complete_and_lease(fused(&next, "w9", "w9"))).unwrap().into_inner();

@@ -307,7 +307,7 @@ fn a_fused_completion_and_its_lease_are_durable_together_and_a_refused_one_chang
     let c = config(60.0, 3, 0.01);
     let rt = rt();
     let drape = req(&[Stage::Drape]);
-    let (d, n, m) = {
+    let (d, n, after, m) = {
         let farm = open(&engine, dir.path(), Some(c.clone()));
         sample_all(&farm);
         let d = rt.block_on(farm.try_lease(&drape)).unwrap().unwrap();
@@ -335,22 +335,34 @@ fn a_fused_completion_and_its_lease_are_durable_together_and_a_refused_one_chang
         }
         assert_eq!((farm.with_state(|st| st.generation), ready_count(&farm)), (generation, ready));
         assert!(matches!(state_of(&farm, &n.at.task), TaskState::Leased { attempt: 1, ref worker } if worker == "w1"));
-        // The accepted attempt delivered again (its answer lost): a duplicate, and the lease asked for is a
-        // plain lease; the task stays done with its one accepted attempt.
+        // The accepted attempt delivered again (its answer lost): a duplicate, and the task the first call
+        // leased along with it is handed out again, not a second one; the task stays done with its one
+        // accepted attempt.
+        let (generation, ready) = (farm.with_state(|st| st.generation), ready_count(&farm));
+        let (dup, again) = rt.block_on(farm.complete_then_lease(completion(&d.at), Some(&drape))).unwrap();
+        assert!(dup);
+        assert_eq!(again.expect("the same task").at, n.at);
+        assert_eq!((farm.with_state(|st| st.generation), ready_count(&farm)), (generation, ready));
+        // Once that task is delivered, a late retry of the first call leases a new one.
+        let (dup, after) = rt.block_on(farm.complete_then_lease(completion(&n.at), Some(&drape))).unwrap();
+        assert!(!dup);
+        let after = after.expect("a third task");
         let (dup, m) = rt.block_on(farm.complete_then_lease(completion(&d.at), Some(&drape))).unwrap();
         assert!(dup);
         let m = m.expect("another task");
-        assert!(m.at.task != d.at.task && m.at.task != n.at.task);
+        assert!(m.at.task != d.at.task && m.at.task != n.at.task && m.at.task != after.at.task);
         farm.close();
-        (d, n, m)
+        (d, n, after, m)
     };
-    // After a restart the completion and both leases are there, as acknowledged.
+    // After a restart the completions and the leases are there, as acknowledged.
     let farm = open(&engine, dir.path(), Some(c));
-    assert!(matches!(state_of(&farm, &d.at.task), TaskState::Done { attempt: 1, .. }));
-    for t in [&n, &m] {
+    for t in [&d, &n] {
+        assert!(matches!(state_of(&farm, &t.at.task), TaskState::Done { attempt: 1, .. }));
+    }
+    for t in [&after, &m] {
         assert!(matches!(state_of(&farm, &t.at.task), TaskState::Leased { attempt: 1, ref worker } if worker == "w1"));
     }
-    assert!(!rt.block_on(farm.complete(completion(&n.at))).unwrap());
+    assert!(!rt.block_on(farm.complete(completion(&m.at))).unwrap());
     farm.close();
 }
 

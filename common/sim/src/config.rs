@@ -136,20 +136,30 @@ pub struct SimConfig {
     /// (cap / stiffness) below which the pull softens.
     pub sewing_stiffness: f64,
     pub sewing_force_cap: f64,
-    /// Largest factor on the sewing stiffness and cap: when the gap stops shrinking for 10 steps the pull
-    /// doubles, up to this, so seams of a tight fit close by stretching the cloth. Sewing ends after 10 more
-    /// stalled steps at full pull once the gap is under `resolution_cm`, after 20 farther apart. A stronger
-    /// limit (16) closed the tight waist of a skirt sooner but pressed the two sides of an armpit into the
-    /// body until they tangled.
+    /// Largest factor on the sewing stiffness and cap: when the gap stops shrinking for
+    /// `sewing_stall_steps` the pull doubles, up to this, so seams of a tight fit close by stretching the
+    /// cloth. Sewing ends after `sewing_stall_steps` more stalled steps at full pull (and softest membrane)
+    /// once the gap is under `resolution_cm`, after twice that farther apart. A stronger limit (16) closed the
+    /// tight waist of a skirt sooner but pressed the two sides of an armpit into the body until they tangled.
     pub sewing_max_pull: f64,
+    /// Steps without real progress (the largest gap shrinking by 3 %) after which sewing counts as stalled.
+    /// 5 rather than 10: over 37 drapes (the reference templates' defaults and random designs on a woman
+    /// and a man) the same ones came out clean with 24 % fewer sewing steps (84 against 111 on average).
+    pub sewing_stall_steps: usize,
+    /// Stalled at full pull with the largest gap wider than this (cm), the membrane softens further (see
+    /// `sewing_min_softening`). From 1.25 cm, the same drapes were clean and 7 % slower (median).
+    pub sewing_soften_gap_cm: f64,
     /// Factor on the membrane's stretch and shear stiffness while sewing (1 = none). Many templates are
     /// tighter than the reference body (the tee is 87 cm around, the body 94-102 cm at chest and hips); at
     /// full stiffness their seams stalled 5-9 cm apart, the weld then stretched the edges next to the seam
     /// 5-8x, and that stretched cloth fed a motion that never came to rest (the dress). Soft, the whole
     /// garment stretches to close them.
     pub sewing_softening: f64,
-    /// Softest factor sewing may go down to: when the seams stall at the full pull and still farther apart
-    /// than `resolution_cm`, the factor halves (after 10 stalled steps), down to this.
+    /// Softest factor sewing may go down to: while the seams stay stalled at full pull wider than
+    /// `sewing_soften_gap_cm` apart, the factor halves every `sewing_stall_steps`, down to this. The pull
+    /// per length of seam (about 2 N/m at full pull) is less than a jersey band stretched 1.6x pulls back at
+    /// a tenth of its stiffness (about 3 N/m): the waistband of `wb_pants_straight` graded to a 102 cm waist
+    /// stayed 17-20 cm open, and the weld then stretched the cloth next to it 5-7x (`seam_open`).
     pub sewing_min_softening: f64,
     /// Draping steps over which the softened membrane regains its stiffness (geometrically; the static rule
     /// waits for them). Gravity is on meanwhile: stiffening without it let tight tops ride up their hips and
@@ -233,6 +243,8 @@ impl Default for SimConfig {
             sewing_stiffness: 0.4,
             sewing_force_cap: 0.1,
             sewing_max_pull: 8.0,
+            sewing_stall_steps: 5,
+            sewing_soften_gap_cm: 5.0,
             sewing_softening: 0.1,
             sewing_min_softening: 0.0125,
             stiffening_steps: 8,

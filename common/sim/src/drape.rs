@@ -93,6 +93,20 @@ pub struct Progress {
     pub kinetic: f64,
 }
 
+impl Progress {
+    fn of(sewing: bool, step: usize, measure: f64, r: &StepReport) -> Self {
+        Self {
+            sewing,
+            step,
+            measure,
+            cg_iterations: r.cg.iterations,
+            contacts: r.contacts,
+            self_contacts: r.self_contacts,
+            kinetic: r.kinetic,
+        }
+    }
+}
+
 /// Sew, weld and drape `garment` around `collider`.
 pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Result<Drape, ModelError> {
     drape_observed(garment, collider, cfg, &mut |_| ControlFlow::Continue(()))
@@ -139,15 +153,7 @@ pub fn drape_observed(
             break;
         }
         let g = gap(&state.x);
-        let flow = observer(&Progress {
-            sewing: true,
-            step: log.sewing_steps,
-            measure: g,
-            cg_iterations: r.cg.iterations,
-            contacts: r.contacts,
-            self_contacts: r.self_contacts,
-            kinetic: r.kinetic,
-        });
+        let flow = observer(&Progress::of(true, log.sewing_steps, g, &r));
         if flow.is_break() {
             log.cancelled = true;
             break;
@@ -160,17 +166,17 @@ pub fn drape_observed(
         // the gap is under an edge length (the weld then moves each side by less than half an edge), after 20
         // farther apart (slow progress still pays there).
         let stalled = log.sewing_steps - best_step;
-        let patience = if g < cfg.resolution_cm { 10 } else { 20 };
+        let patience = if g < cfg.resolution_cm { cfg.sewing_stall_steps } else { 2 * cfg.sewing_stall_steps };
         if g < best_gap * 0.97 {
             best_gap = g;
             best_step = log.sewing_steps;
-        } else if pull < cfg.sewing_max_pull && stalled >= 10 {
+        } else if pull < cfg.sewing_max_pull && stalled >= cfg.sewing_stall_steps {
             pull = (pull * 2.0).min(cfg.sewing_max_pull);
             p.spring_stiffness = cfg.sewing_stiffness * pull;
             p.spring_force_cap = cfg.sewing_force_cap * pull;
             best_step = log.sewing_steps;
             tracing::debug!(pull, gap = g, "sewing stalled: stronger pull");
-        } else if g > cfg.resolution_cm && softness > cfg.sewing_min_softening && stalled >= 10 {
+        } else if g > cfg.sewing_soften_gap_cm && softness > cfg.sewing_min_softening && stalled >= cfg.sewing_stall_steps {
             // Still stalled at full pull: the whole fit is too tight for the pull, so the membrane softens
             // further and the garment stretches as a whole instead of at the weld.
             softness = (0.5 * softness).max(cfg.sewing_min_softening);
@@ -240,15 +246,7 @@ pub fn drape_observed(
             }
             let moving = state.v.iter().filter(|v| v.length() > cfg.static_speed).count();
             log.final_moving_fraction = moving as f64 / model.n as f64;
-            let flow = observer(&Progress {
-                sewing: false,
-                step: log.steps,
-                measure: log.final_moving_fraction,
-                cg_iterations: r.cg.iterations,
-                contacts: r.contacts,
-                self_contacts: r.self_contacts,
-                kinetic: r.kinetic,
-            });
+            let flow = observer(&Progress::of(false, log.steps, log.final_moving_fraction, &r));
             if flow.is_break() {
                 log.cancelled = true;
                 break;

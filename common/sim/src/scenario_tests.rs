@@ -181,7 +181,7 @@ fn lower_body_cloth_passes_through_the_arms_and_other_cloth_does_not() {
 }
 
 #[test]
-fn the_sewing_hold_brings_a_pushed_garment_back_to_its_height_and_leaves_one_there_alone() {
+fn the_sewing_hold_brings_a_garment_pushed_down_back_up_and_lets_one_pushed_up_go() {
     let g = sheet(20.0, 0.0, 2.0);
     let cfg = SimConfig::default();
     let weld = WeldMap::identity(g.uv.len());
@@ -203,6 +203,16 @@ fn the_sewing_hold_brings_a_pushed_garment_back_to_its_height_and_leaves_one_the
     assert!(y.abs() < 0.1, "mean height {y} after 2 s");
     assert!(lowest < -0.5, "the push moved it first ({lowest})");
     assert!(s.x.iter().all(|x| (x.y - y).abs() < 1e-6), "the hold accelerates every node alike");
+    // Pushed up, it is let go: it rises as a free sheet does.
+    let mut held = State { x: g.positions.clone(), v: vec![Vec3::new(0.0, 30.0, 0.0); m.n] };
+    let mut free = held.clone();
+    let free_p = StepParams { hold: None, ..p };
+    for _ in 0..30 {
+        step(&m, &mut held, &NoCollider, &p, &mut ws);
+        step(&m, &mut free, &NoCollider, &free_p, &mut ws);
+    }
+    let (up, free_up) = (crate::step::Hold::mean(&m.mass, &held.x), crate::step::Hold::mean(&m.mass, &free.x));
+    assert!(up > 5.0 && (up - free_up).abs() < 1e-9, "held {up} cm up, free {free_up}");
 }
 
 #[test]

@@ -44,11 +44,13 @@ pub struct StepParams {
     pub hold: Option<Hold>,
 }
 
-/// A hand holding the garment at its height: every node gets the same vertical acceleration
-/// `-stiffness (y - target_y) - damping v_y`, with `y` and `v_y` the garment's mass-weighted mean height and
-/// vertical speed. Seams are internal forces and move no mean, so the hold never fights them; it only stops
-/// the body's contacts from squeezing a tight garment along the body (off the hips, down the thighs) while
-/// there is no friction. Explicit: stable while `stiffness h^2` and `damping h` are well below 1.
+/// A hand holding the garment up at its height: while the garment's mass-weighted mean height `y` is below
+/// `target_y`, every node gets the same vertical acceleration `-stiffness (y - target_y) - damping v_y`
+/// (`v_y` the mean vertical speed); above it, none. Seams are internal forces and move no mean, so the hold
+/// never fights them; it only stops the body's contacts from squeezing a tight garment down the body (off
+/// the hips, down the thighs) while there is no friction. One-sided: a garment placed through the floor
+/// rises off it freely (held down, its hems were pressed into the floor). Explicit: stable while
+/// `stiffness h^2` and `damping h` are well below 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hold {
     pub target_y: f64,
@@ -59,7 +61,11 @@ pub struct Hold {
 impl Hold {
     /// Vertical acceleration (cm/s^2) the hold gives every node of a garment with these masses and state.
     pub fn acceleration(&self, mass: &[f64], state: &State) -> f64 {
-        -self.stiffness * (Self::mean(mass, &state.x) - self.target_y) - self.damping * Self::mean(mass, &state.v)
+        let below = self.target_y - Self::mean(mass, &state.x);
+        if below <= 0.0 {
+            return 0.0;
+        }
+        self.stiffness * below - self.damping * Self::mean(mass, &state.v)
     }
 
     /// Mass-weighted mean of the vertical components (0 for no mass).

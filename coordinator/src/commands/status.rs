@@ -15,9 +15,9 @@ fn other(e: impl std::fmt::Display) -> CommandError {
 
 /// One snapshot of the run.
 pub fn fetch(args: &StatusArgs) -> Result<Snapshot, CommandError> {
-    if let Some(url) = &args.coordinator {
-        let token = read_token(&args.token)?;
-        let opts = gf_worker::ClientOptions { url: url.clone(), token, tls_ca: args.tls_ca.clone(), tls_domain: None };
+    if let Some(url) = &args.run.coordinator {
+        let token = read_token(&args.run.token)?;
+        let opts = gf_worker::ClientOptions { url: url.clone(), token, tls_ca: args.run.tls_ca.clone(), tls_domain: None };
         let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(other)?;
         return rt.block_on(async {
             let mut c = gf_worker::connect(&opts).map_err(CommandError::input)?;
@@ -28,8 +28,8 @@ pub fn fetch(args: &StatusArgs) -> Result<Snapshot, CommandError> {
             Ok(Snapshot::from(r.into_inner()))
         });
     }
-    let data = args.data.as_ref().ok_or_else(|| CommandError::input("give --coordinator URL or --data DIR"))?;
-    let paths = FarmPaths::new(data, args.db.as_deref());
+    let data = args.run.data.as_ref().ok_or_else(|| CommandError::input("give --coordinator URL or --data DIR"))?;
+    let paths = FarmPaths::new(data, args.run.db.as_deref());
     if !paths.store().exists() {
         return Err(CommandError::input(format!("{}: no farm run here (no {})", data.display(), paths.db.display())));
     }

@@ -379,14 +379,20 @@ impl Farm {
                 return Err(e);
             }
             Ok(Begin::Duplicate) => {
-                // The accepted attempt delivered again (a retry whose answer was lost): nothing to land, and
-                // the lease asked for is taken as a plain lease would be.
-                let task = match next {
-                    Some(req) => self.try_lease(req).await?,
-                    None => {
+                // The accepted attempt delivered again (a retry whose answer was lost): nothing to land. The
+                // task the first call leased along with it, if still untouched, is handed out again (the
+                // worker never learnt of it); otherwise the lease asked for is a plain lease.
+                let again = next.and_then(|req| {
+                    let mut st = self.lock();
+                    st.fused_lease(&req.worker, &c.at, Instant::now()).map(|(i, attempt)| self.leased_task(&st, i, attempt))
+                });
+                let task = match (again, next) {
+                    (None, Some(req)) => self.try_lease(req).await?,
+                    (again, _) => {
+                        // Answer once what the first call wrote is durable.
                         let ticket = self.commit.last();
                         self.commit.wait(ticket).await.map_err(storage)?;
-                        None
+                        again
                     }
                 };
                 return Ok((true, task));
@@ -415,7 +421,11 @@ impl Farm {
             }
             // The next lease goes into the same batch, after the completion: the durable order is the
             // in-memory order, so a crash keeps either both, the completion alone, or neither.
-            let got = next.and_then(|req| st.lease(&req.worker, &req.stages, Instant::now(), &mut writes));
+            let got = next.and_then(|req| {
+                let got = st.lease(&req.worker, &req.stages, Instant::now(), &mut writes)?;
+                st.note_fused_lease(&req.worker, &c.at, got);
+                Some(got)
+            });
             let task = got.map(|(i, attempt)| self.leased_task(&st, i, attempt));
             (task, self.commit.submit(writes))
         };

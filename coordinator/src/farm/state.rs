@@ -85,6 +85,11 @@ pub struct State {
     recent: VecDeque<Instant>,
     /// Last call per worker.
     pub workers: HashMap<String, Instant>,
+    /// Per worker, its last completion that leased a task along with it: [(completed task, attempt),
+    /// (leased task, attempt)]. A retry of that call (its answer lost) gets the same task again rather than
+    /// a second lease, which nobody would hold until it expired. In memory only: after a restart such a
+    /// retry leases afresh, and the first lease expires as any lost lease does.
+    fused: HashMap<String, [(usize, u32); 2]>,
     pub policy: Policy,
     /// Bumped on every change (the properties writer compares it).
     pub generation: u64,
@@ -104,6 +109,7 @@ impl State {
             remaining: 0,
             recent: VecDeque::new(),
             workers: HashMap::new(),
+            fused: HashMap::new(),
             policy,
             generation: 0,
         };
@@ -233,6 +239,31 @@ impl State {
             return Some((i, attempt));
         }
         None
+    }
+
+    /// Remember that `worker`'s completion of `completed` leased `leased` (task, attempt) along with it.
+    pub fn note_fused_lease(&mut self, worker: &str, completed: &AttemptRef, leased: (usize, u32)) {
+        if let Ok(i) = self.find(&completed.task) {
+            self.fused.insert(worker.to_owned(), [(i, completed.attempt.0), leased]);
+        }
+    }
+
+    /// The task (and attempt) that `worker`'s completion of `completed` leased along with it, while that
+    /// lease is still the worker's and untouched, with a fresh deadline: a retry of the fused call gets it
+    /// again.
+    pub fn fused_lease(&mut self, worker: &str, completed: &AttemptRef, now: Instant) -> Option<(usize, u32)> {
+        let [(ci, ca), (li, la)] = *self.fused.get(worker)?;
+        if self.find(&completed.task).ok() != Some(ci) || ca != completed.attempt.0 {
+            return None;
+        }
+        let t = &mut self.tasks[li];
+        match &t.rec.state {
+            TaskState::Leased { attempt, worker: holder } if *attempt == la && holder == worker && !t.completing => {
+                t.deadline = Some(now + self.policy.lease);
+                Some((li, la))
+            }
+            _ => None,
+        }
     }
 
     fn stale(&self, i: usize, attempt: u32) -> Error {

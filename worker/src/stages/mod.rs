@@ -13,58 +13,6 @@ pub mod render;
 pub mod scan;
 pub mod spec;
 
-use std::path::PathBuf;
-
-/// Why a stage could not run: bad input (`Input`: the same input fails the same way anywhere; the message
-/// names the file and the field), a file that could not be read or written (`Io`), or anything else.
-#[derive(Debug, thiserror::Error)]
-pub enum StageError {
-    #[error("{0}")]
-    Input(String),
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{0}")]
-    Other(String),
-}
-
-impl StageError {
-    pub fn input(msg: impl Into<String>) -> Self {
-        Self::Input(msg.into())
-    }
-
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Io { path: path.into(), source }
-    }
-}
-
-impl From<gf_dataset::DatasetError> for StageError {
-    fn from(e: gf_dataset::DatasetError) -> Self {
-        match e {
-            gf_dataset::DatasetError::Input(m) => Self::Input(m),
-            gf_dataset::DatasetError::Io { path, source } => Self::Io { path, source },
-        }
-    }
-}
-
-impl From<gf_pattern::FileError> for StageError {
-    fn from(e: gf_pattern::FileError) -> Self {
-        match e {
-            gf_pattern::FileError::Io { path, source } if source.kind() != std::io::ErrorKind::InvalidData => {
-                Self::Input(format!("{}: {}", path.display(), source))
-            }
-            other => Self::Input(other.to_string()),
-        }
-    }
-}
-
-impl From<gf_scan::SettingsError> for StageError {
-    fn from(e: gf_scan::SettingsError) -> Self {
-        Self::Input(e.0)
-    }
-}
-
-impl From<gf_render::SettingsError> for StageError {
-    fn from(e: gf_render::SettingsError) -> Self {
-        Self::Input(e.0)
-    }
-}
+/// Why a stage could not run (see [`gf_dataset::Error`]): `Input` fails the same way anywhere, so the farm
+/// does not retry it.
+pub type StageError = gf_dataset::Error;

@@ -202,11 +202,11 @@ pub fn requeue_remote(
 /// `garmentfarm dataset requeue ...`.
 pub fn run(args: &RequeueArgs) -> Result<(), CommandError> {
     let req = request(args)?;
-    let (report, target) = match (&args.coordinator, &args.data) {
-        (Some(url), _) => (requeue_remote(url, read_token(&args.token)?, args.tls_ca.clone(), &req)?, url.clone()),
+    let (report, target) = match (&args.run.coordinator, &args.run.data) {
+        (Some(url), _) => (requeue_remote(url, read_token(&args.run.token)?, args.run.tls_ca.clone(), &req)?, url.clone()),
         (None, Some(dir)) => {
-            let opts = RunOptions { jobs: args.jobs, db: args.db.clone(), progress: !args.quiet, metrics_listen: None };
-            (requeue_data(dir, args.db.as_deref(), &req, &opts, args.queue_only)?, dir.display().to_string())
+            let opts = RunOptions { jobs: args.jobs, db: args.run.db.clone(), progress: !args.quiet, metrics_listen: None };
+            (requeue_data(dir, args.run.db.as_deref(), &req, &opts, args.queue_only)?, dir.display().to_string())
         }
         (None, None) => return Err(CommandError::input("give --coordinator URL or --data DIR")),
     };
