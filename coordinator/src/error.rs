@@ -35,12 +35,7 @@ impl CommandError {
 
 impl From<gf_pattern::FileError> for CommandError {
     fn from(e: gf_pattern::FileError) -> Self {
-        match e {
-            gf_pattern::FileError::Io { path, source } if source.kind() != std::io::ErrorKind::InvalidData => {
-                Self::Input(format!("{}: {}", path.display(), source))
-            }
-            other => Self::Input(other.to_string()),
-        }
+        gf_dataset::Error::from(e).into()
     }
 }
 
