@@ -39,7 +39,6 @@ impl From<gf_pattern::FileError> for CommandError {
     }
 }
 
-
 impl From<gf_dataset::Error> for CommandError {
     fn from(e: gf_dataset::Error) -> Self {
         match e {
@@ -67,4 +66,3 @@ impl From<gf_render::SettingsError> for CommandError {
         Self::Input(e.0)
     }
 }
-

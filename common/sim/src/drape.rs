@@ -176,7 +176,10 @@ pub fn drape_observed(
             p.spring_force_cap = cfg.sewing_force_cap * pull;
             best_step = log.sewing_steps;
             tracing::debug!(pull, gap = g, "sewing stalled: stronger pull");
-        } else if g > cfg.sewing_soften_gap_cm && softness > cfg.sewing_min_softening && stalled >= cfg.sewing_stall_steps {
+        } else if g > cfg.sewing_soften_gap_cm
+            && softness > cfg.sewing_min_softening
+            && stalled >= cfg.sewing_stall_steps
+        {
             // Still stalled at full pull: the whole fit is too tight for the pull, so the membrane softens
             // further and the garment stretches as a whole instead of at the weld.
             softness = (0.5 * softness).max(cfg.sewing_min_softening);

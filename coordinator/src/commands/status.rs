@@ -17,7 +17,8 @@ fn other(e: impl std::fmt::Display) -> CommandError {
 pub fn fetch(args: &StatusArgs) -> Result<Snapshot, CommandError> {
     if let Some(url) = &args.run.coordinator {
         let token = read_token(&args.run.token)?;
-        let opts = gf_worker::ClientOptions { url: url.clone(), token, tls_ca: args.run.tls_ca.clone(), tls_domain: None };
+        let opts =
+            gf_worker::ClientOptions { url: url.clone(), token, tls_ca: args.run.tls_ca.clone(), tls_domain: None };
         let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(other)?;
         return rt.block_on(async {
             let mut c = gf_worker::connect(&opts).map_err(CommandError::input)?;

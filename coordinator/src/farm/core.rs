@@ -384,7 +384,8 @@ impl Farm {
                 // worker never learnt of it); otherwise the lease asked for is a plain lease.
                 let again = next.and_then(|req| {
                     let mut st = self.lock();
-                    st.fused_lease(&req.worker, &c.at, Instant::now()).map(|(i, attempt)| self.leased_task(&st, i, attempt))
+                    st.fused_lease(&req.worker, &c.at, Instant::now())
+                        .map(|(i, attempt)| self.leased_task(&st, i, attempt))
                 });
                 let task = match (again, next) {
                     (None, Some(req)) => self.try_lease(req).await?,

@@ -203,9 +203,12 @@ pub fn requeue_remote(
 pub fn run(args: &RequeueArgs) -> Result<(), CommandError> {
     let req = request(args)?;
     let (report, target) = match (&args.run.coordinator, &args.run.data) {
-        (Some(url), _) => (requeue_remote(url, read_token(&args.run.token)?, args.run.tls_ca.clone(), &req)?, url.clone()),
+        (Some(url), _) => {
+            (requeue_remote(url, read_token(&args.run.token)?, args.run.tls_ca.clone(), &req)?, url.clone())
+        }
         (None, Some(dir)) => {
-            let opts = RunOptions { jobs: args.jobs, db: args.run.db.clone(), progress: !args.quiet, metrics_listen: None };
+            let opts =
+                RunOptions { jobs: args.jobs, db: args.run.db.clone(), progress: !args.quiet, metrics_listen: None };
             (requeue_data(dir, args.run.db.as_deref(), &req, &opts, args.queue_only)?, dir.display().to_string())
         }
         (None, None) => return Err(CommandError::input("give --coordinator URL or --data DIR")),
