@@ -165,7 +165,7 @@ pub struct SimConfig {
     /// waits for them). Gravity is on meanwhile: stiffening without it let tight tops ride up their hips and
     /// fold at the waist; slower (20 steps) let skirts held by their hips slide off.
     pub stiffening_steps: usize,
-    /// While the membrane stiffens (stiffness factor s going from `sewing_softening` to 1), gravity is
+    /// While the membrane stiffens (stiffness factor s going from the softness sewing ended with, `sewing_softening` or softer, to 1), gravity is
     /// g s^e with this exponent e (0 = full gravity at once). At full gravity the soft waists of bottoms
     /// stretched over the hips and the garment slid off (8 of 40 random designs at 2 cm); at e = 1 the
     /// stretched legs of tight pants bunched up as they contracted under too little load.
@@ -317,7 +317,7 @@ impl SimConfig {
     /// The sewing hold for a garment in this state: at its current (placed) height, critically damped.
     pub fn sewing_hold(&self, mass: &[f64], state: &crate::step::State) -> Option<crate::step::Hold> {
         (self.sewing_hold_stiffness > 0.0).then(|| crate::step::Hold {
-            target_y: crate::step::Hold::mean(mass, &state.x),
+            target_y: crate::step::Hold::mean_y(mass, &state.x),
             stiffness: self.sewing_hold_stiffness,
             damping: 2.0 * self.sewing_hold_stiffness.sqrt(),
         })

@@ -197,9 +197,9 @@ fn the_sewing_hold_brings_a_garment_pushed_down_back_up_and_lets_one_pushed_up_g
     let mut lowest = 0.0f64;
     for _ in 0..60 {
         step(&m, &mut s, &NoCollider, &p, &mut ws);
-        lowest = lowest.min(crate::step::Hold::mean(&m.mass, &s.x));
+        lowest = lowest.min(crate::step::Hold::mean_y(&m.mass, &s.x));
     }
-    let y = crate::step::Hold::mean(&m.mass, &s.x);
+    let y = crate::step::Hold::mean_y(&m.mass, &s.x);
     assert!(y.abs() < 0.1, "mean height {y} after 2 s");
     assert!(lowest < -0.5, "the push moved it first ({lowest})");
     assert!(s.x.iter().all(|x| (x.y - y).abs() < 1e-6), "the hold accelerates every node alike");
@@ -211,7 +211,7 @@ fn the_sewing_hold_brings_a_garment_pushed_down_back_up_and_lets_one_pushed_up_g
         step(&m, &mut held, &NoCollider, &p, &mut ws);
         step(&m, &mut free, &NoCollider, &free_p, &mut ws);
     }
-    let (up, free_up) = (crate::step::Hold::mean(&m.mass, &held.x), crate::step::Hold::mean(&m.mass, &free.x));
+    let (up, free_up) = (crate::step::Hold::mean_y(&m.mass, &held.x), crate::step::Hold::mean_y(&m.mass, &free.x));
     assert!(up > 5.0 && (up - free_up).abs() < 1e-9, "held {up} cm up, free {free_up}");
 }
 

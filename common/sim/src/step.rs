@@ -61,15 +61,15 @@ pub struct Hold {
 impl Hold {
     /// Vertical acceleration (cm/s^2) the hold gives every node of a garment with these masses and state.
     pub fn acceleration(&self, mass: &[f64], state: &State) -> f64 {
-        let below = self.target_y - Self::mean(mass, &state.x);
+        let below = self.target_y - Self::mean_y(mass, &state.x);
         if below <= 0.0 {
             return 0.0;
         }
-        self.stiffness * below - self.damping * Self::mean(mass, &state.v)
+        self.stiffness * below - self.damping * Self::mean_y(mass, &state.v)
     }
 
     /// Mass-weighted mean of the vertical components (0 for no mass).
-    pub fn mean(mass: &[f64], values: &[Vec3]) -> f64 {
+    pub fn mean_y(mass: &[f64], values: &[Vec3]) -> f64 {
         let total: f64 = mass.iter().sum();
         if total <= 0.0 {
             return 0.0;
@@ -214,11 +214,12 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         ws.a.blocks[m.diag_blocks[i]] += Mat3::IDENTITY * (m.mass[i] * (1.0 + h * mat.air_damping));
     }
     // b = h (f - alpha M v - beta K v + M (g + hold)) - h^2 (K v + S v)
-    let down = p.hold.map_or(0.0, |hold| hold.acceleration(&m.mass, state)) - p.gravity;
+    // The external vertical acceleration, the same on every node (up positive).
+    let vertical = p.hold.map_or(0.0, |hold| hold.acceleration(&m.mass, state)) - p.gravity;
     let mut b: Vec<Vec3> = (0..n)
         .map(|i| {
             let f = force[i] - state.v[i] * (mat.air_damping * m.mass[i]) - kv[i] * mat.stiffness_damping
-                + Vec3::new(0.0, down * m.mass[i], 0.0);
+                + Vec3::new(0.0, vertical * m.mass[i], 0.0);
             f * h - kv[i] * (h * h)
         })
         .collect();
