@@ -1,9 +1,10 @@
 //! Modified preconditioned conjugate gradients with constraint filtering (Baraff & Witkin 1998, section 5.3):
 //! constrained nodes have their constrained velocity directions fixed exactly inside the solve, and a
-//! block-Jacobi preconditioner (inverse 3x3 diagonal blocks).
+//! block-Jacobi preconditioner (inverse 3x3 diagonal blocks). Or, for stiff systems, CG on the filtered
+//! matrix itself with a symmetric Gauss-Seidel (SSOR) preconditioner, applied by Eisenstat's trick.
 
 use crate::math::{Mat3, Vec3};
-use crate::sparse::{dot, BlockMatrix, BlockPattern, CHUNK};
+use crate::sparse::{dot, sum_by, BlockMatrix, BlockPattern, CHUNK};
 use rayon::prelude::*;
 
 /// Per-node filter S_i: the free directions of node i (I, or I - n n^T for a contact, or 0 when pinned).
@@ -40,6 +41,16 @@ impl Filter {
     }
 }
 
+/// CG's preconditioner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Preconditioner<'a> {
+    /// The inverse 3x3 diagonal blocks.
+    BlockJacobi,
+    /// Symmetric successive over-relaxation with factor `omega` in (0, 2), sweeping in `order`
+    /// ([`solve_ssor`], [`sweep_order`]).
+    Ssor { omega: f64, order: &'a [u32] },
+}
+
 #[derive(Debug, Clone, Copy)]
 pub struct CgStats {
     pub iterations: usize,
@@ -49,6 +60,7 @@ pub struct CgStats {
 
 /// Solve A x = b for x, with `x` holding on entry the prescribed values in the constrained directions
 /// (z of BW98) and an initial guess elsewhere. `tol` is relative to the filtered, preconditioned |b|.
+#[allow(clippy::too_many_arguments)]
 pub fn solve(
     a: &BlockMatrix,
     p: &BlockPattern,
@@ -57,7 +69,11 @@ pub fn solve(
     x: &mut [Vec3],
     tol: f64,
     max_iter: usize,
+    preconditioner: Preconditioner,
 ) -> CgStats {
+    if let Preconditioner::Ssor { omega, order } = preconditioner {
+        return solve_ssor(a, p, order, b, filter, x, tol, max_iter, omega);
+    }
     let n = b.len();
     let precond: Vec<Mat3> = a
         .diagonal(p)
@@ -166,6 +182,242 @@ pub fn solve(
     CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
 }
 
+/// Nodes per independent sweep of [`solve_ssor`]: the Gauss-Seidel sweeps run inside fixed ranges of this
+/// many nodes of the sweep order (couplings between ranges are left to CG), so that ranges sweep in
+/// parallel and the result does not depend on the thread count.
+pub const SWEEP_CHUNK: usize = 2048;
+
+/// The order [`solve_ssor`] sweeps the nodes in: reverse Cuthill-McKee over the pattern (breadth first from
+/// a node of least degree, neighbours by increasing degree, reversed), so that each sweep range is a
+/// compact patch of cloth and few couplings cross between ranges. The mesh's own vertex order is not
+/// spatially coherent: cut into ranges, it left so many couplings out that CG needed 1.7 times the
+/// iterations.
+pub fn sweep_order(p: &BlockPattern) -> Vec<u32> {
+    let n = p.rows();
+    let degree = |i: usize| p.row_start[i + 1] - p.row_start[i];
+    let mut seen = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut by_degree: Vec<u32> = (0..n as u32).collect();
+    by_degree.sort_by_key(|&i| (degree(i as usize), i));
+    let mut next = Vec::new();
+    for &start in &by_degree {
+        if seen[start as usize] {
+            continue;
+        }
+        seen[start as usize] = true;
+        let mut head = order.len();
+        order.push(start);
+        while head < order.len() {
+            let i = order[head] as usize;
+            head += 1;
+            next.clear();
+            next.extend(p.cols[p.row_start[i]..p.row_start[i + 1]].iter().copied().filter(|&c| !seen[c as usize]));
+            next.sort_by_key(|&c| (degree(c as usize), c));
+            for &c in &next {
+                seen[c as usize] = true;
+                order.push(c);
+            }
+        }
+    }
+    order.reverse();
+    order
+}
+
+/// [`solve`] with an SSOR preconditioner, for stiff systems where block Jacobi needs hundreds of
+/// iterations. The filter is folded into the matrix: Â = S A S + (I - S) d (d the node's diagonal scale)
+/// is solved for y in the free directions, Â y = S (b - A z) with z = (I - S) x the prescribed part, and
+/// x = z + S y. In the sweep order `order` ([`sweep_order`]), write Â = L + D + L^T + C, with C the
+/// couplings between sweep ranges ([`SWEEP_CHUNK`]) and L the strictly lower part inside them; with
+/// D~ = D / omega and E = D~ + L, the preconditioner is E D~^-1 E^T, and CG runs on the split system
+/// B = E^-1 Â E^-T (preconditioned by D~), whose product with a vector v is, by Eisenstat's trick
+/// (Â = E + E^T - (2 D~ - D) + C), t + E^-1 (v + (C - 2 D~ + D) t) with t = E^-T v: one backward and one
+/// forward sweep, about the cost of one product with Â. The stopping rule is [`solve`]'s: r^T M^-1 r
+/// relative to b^T M^-1 b, M the preconditioner.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_ssor(
+    a: &BlockMatrix,
+    p: &BlockPattern,
+    order: &[u32],
+    b: &[Vec3],
+    filter: &Filter,
+    x: &mut [Vec3],
+    tol: f64,
+    max_iter: usize,
+    omega: f64,
+) -> CgStats {
+    let n = b.len();
+    let mut s: Vec<Option<Mat3>> = vec![None; n];
+    for &(i, m) in &filter.constrained {
+        s[i as usize] = Some(m);
+    }
+    let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
+    let mut pos = vec![0u32; n];
+    for (k, &i) in order.iter().enumerate() {
+        pos[i as usize] = k as u32;
+    }
+    // Â in the sweep order: per position, its diagonal block and its off-diagonal blocks with the
+    // neighbour's position, lower ones in its range first, then upper ones in its range, then the others.
+    let mut diag = Vec::with_capacity(n);
+    let mut start = Vec::with_capacity(n + 1);
+    let mut split = Vec::with_capacity(n);
+    let mut blocks: Vec<(Mat3, u32)> = Vec::with_capacity(p.cols.len());
+    let mut row: Vec<(u8, Mat3, u32)> = Vec::new();
+    for (k, &i) in order.iter().enumerate() {
+        let i = i as usize;
+        let range = k / SWEEP_CHUNK;
+        row.clear();
+        for kk in p.row_start[i]..p.row_start[i + 1] {
+            let c = p.cols[kk] as usize;
+            let mut blk = a.blocks[kk];
+            if c == i {
+                if let Some(si) = s[i] {
+                    let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
+                    blk = si * blk * si + (Mat3::IDENTITY - si) * scale;
+                }
+                diag.push(blk);
+                continue;
+            }
+            if let Some(si) = s[i] {
+                blk = si * blk;
+            }
+            if let Some(sc) = s[c] {
+                blk *= sc;
+            }
+            let pc = pos[c];
+            let kind = if pc as usize / SWEEP_CHUNK != range { 2 } else { u8::from(pc as usize > k) };
+            row.push((kind, blk, pc));
+        }
+        row.sort_by_key(|&(kind, _, pc)| (kind, pc));
+        start.push(blocks.len());
+        let lower = row.iter().filter(|r| r.0 == 0).count();
+        let upper = row.iter().filter(|r| r.0 == 1).count();
+        split.push([blocks.len() + lower, blocks.len() + lower + upper]);
+        blocks.extend(row.iter().map(|&(_, blk, pc)| (blk, pc)));
+    }
+    start.push(blocks.len());
+    // In the sweep order from here: the right-hand side S (b - A z) and the guess S x.
+    let z: Vec<Vec3> = (0..n).map(|i| x[i] - filtered(i, x[i])).collect();
+    let mut az = vec![Vec3::ZERO; n];
+    a.mul(p, &z, &mut az);
+    let rhs: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
+    let y0: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+    // D~, its inverse and K = 2 D~ - D.
+    let dt: Vec<Mat3> = diag.iter().map(|d| *d * (1.0 / omega)).collect();
+    let dt_inv: Vec<Mat3> =
+        dt.iter().map(|d| if d.determinant().abs() > 1e-300 { d.inverse() } else { Mat3::IDENTITY }).collect();
+    let k_diag: Vec<Mat3> = dt.iter().zip(&diag).map(|(t, d)| *t * 2.0 - *d).collect();
+    // E^-1 v (forward) and E^-T v (backward) into `out`, each sweep range on its own.
+    let forward = |v: &[Vec3], out: &mut [Vec3]| {
+        out.par_chunks_mut(SWEEP_CHUNK).enumerate().for_each(|(ci, out)| {
+            let base = ci * SWEEP_CHUNK;
+            for li in 0..out.len() {
+                let k = base + li;
+                let mut t = v[k];
+                for &(blk, c) in &blocks[start[k]..split[k][0]] {
+                    t -= blk * out[c as usize - base];
+                }
+                out[li] = dt_inv[k] * t;
+            }
+        })
+    };
+    let backward = |v: &[Vec3], out: &mut [Vec3]| {
+        out.par_chunks_mut(SWEEP_CHUNK).enumerate().for_each(|(ci, out)| {
+            let base = ci * SWEEP_CHUNK;
+            for li in (0..out.len()).rev() {
+                let k = base + li;
+                let mut t = v[k];
+                for &(blk, c) in &blocks[split[k][0]..split[k][1]] {
+                    t -= blk * out[c as usize - base];
+                }
+                out[li] = dt_inv[k] * t;
+            }
+        })
+    };
+    let mut t = vec![Vec3::ZERO; n];
+    let mut u = vec![Vec3::ZERO; n];
+    // B v = t + E^-1 (v + (C - K) t), t = E^-T v.
+    let mut split_product = |v: &[Vec3], out: &mut [Vec3]| {
+        backward(v, &mut t);
+        u.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, us)| {
+            for (kk, u) in us.iter_mut().enumerate() {
+                let k = ci * CHUNK + kk;
+                let mut acc = v[k] - k_diag[k] * t[k];
+                for &(blk, c) in &blocks[split[k][1]..start[k + 1]] {
+                    acc += blk * t[c as usize];
+                }
+                *u = acc;
+            }
+        });
+        forward(&u, out);
+        out.par_iter_mut().zip(t.par_iter()).for_each(|(o, t)| *o += *t);
+    };
+    let mut bh = vec![Vec3::ZERO; n];
+    forward(&rhs, &mut bh);
+    let delta0 = sum_by(n, |k| bh[k].dot(dt[k] * bh[k]));
+    if delta0 <= 0.0 || !delta0.is_finite() {
+        return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
+    }
+    // ŷ = E^T y0, r = b̂ - B ŷ.
+    let mut yh: Vec<Vec3> = (0..n)
+        .map(|k| {
+            let mut acc = dt[k] * y0[k];
+            for &(blk, c) in &blocks[split[k][0]..split[k][1]] {
+                acc += blk * y0[c as usize];
+            }
+            acc
+        })
+        .collect();
+    let mut q = vec![Vec3::ZERO; n];
+    split_product(&yh, &mut q);
+    let mut r: Vec<Vec3> = (0..n).map(|k| bh[k] - q[k]).collect();
+    let mut sr: Vec<Vec3> = (0..n).map(|k| dt[k] * r[k]).collect();
+    let mut c = sr.clone();
+    let mut delta = dot(&r, &sr);
+    let eps2 = tol * tol;
+    let mut it = 0;
+    while it < max_iter && delta > eps2 * delta0 {
+        split_product(&c, &mut q);
+        let cq = dot(&c, &q);
+        if cq.is_nan() || cq <= 0.0 {
+            break;
+        }
+        let alpha = delta / cq;
+        let old = delta;
+        // ŷ += alpha c, r -= alpha q, s = D~ r and r . s.
+        delta = yh
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .zip(sr.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)).zip(dt.par_chunks(CHUNK)))
+            .map(|(((ys, rs), ss), ((cs, qs), ds))| {
+                let mut sum = 0.0;
+                for (((y, r), s), ((c, q), d)) in
+                    ys.iter_mut().zip(rs.iter_mut()).zip(ss.iter_mut()).zip(cs.iter().zip(qs).zip(ds))
+                {
+                    *y += *c * alpha;
+                    *r -= *q * alpha;
+                    *s = *d * *r;
+                    sum += r.dot(*s);
+                }
+                sum
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        let beta = delta / old;
+        c.par_iter_mut().zip(sr.par_iter()).for_each(|(c, s)| *c = *s + *c * beta);
+        it += 1;
+    }
+    let mut y = vec![Vec3::ZERO; n];
+    backward(&yh, &mut y);
+    for (k, &i) in order.iter().enumerate() {
+        let i = i as usize;
+        x[i] = z[i] + filtered(i, y[k]);
+    }
+    let rel = (delta.max(0.0) / delta0).sqrt();
+    CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,17 +440,117 @@ mod tests {
         f.constrain(0, Mat3::from_diagonal(Vec3::new(0.0, 1.0, 1.0)));
         let mut x = vec![Vec3::ZERO; n];
         x[0].x = 0.25; // prescribed
-        let st = solve(&a, &p, &b, &f, &mut x, 1e-10, 500);
-        assert!(st.converged, "{st:?}");
-        assert_eq!(x[0].x, 0.25, "constrained direction untouched");
-        let mut ax = vec![Vec3::ZERO; n];
-        a.mul(&p, &x, &mut ax);
-        for i in 0..n {
-            let mut r = b[i] - ax[i];
-            if i == 0 {
-                r.x = 0.0;
+        let order = sweep_order(&p);
+        for pre in [
+            Preconditioner::BlockJacobi,
+            Preconditioner::Ssor { omega: 1.0, order: &order },
+            Preconditioner::Ssor { omega: 1.5, order: &order },
+        ] {
+            let mut x = x.clone();
+            let st = solve(&a, &p, &b, &f, &mut x, 1e-10, 500, pre);
+            assert!(st.converged, "{st:?}");
+            assert_eq!(x[0].x, 0.25, "constrained direction untouched");
+            let mut ax = vec![Vec3::ZERO; n];
+            a.mul(&p, &x, &mut ax);
+            for i in 0..n {
+                let mut r = b[i] - ax[i];
+                if i == 0 {
+                    r.x = 0.0;
+                }
+                assert!(r.length() < 1e-8, "residual at {i}: {r}");
             }
-            assert!(r.length() < 1e-8, "residual at {i}: {r}");
         }
+    }
+
+    /// A stiff square sheet (a grid of springs much stiffer than its masses, as cloth at a step's time
+    /// scale), larger than a sweep range, with contacts (one direction fixed) and pinned nodes.
+    fn stiff_sheet(side: usize) -> (BlockPattern, BlockMatrix, Vec<Vec3>, Filter, Vec<Vec3>) {
+        let n = side * side;
+        let id = |r: usize, c: usize| (r * side + c) as u32;
+        let mut pairs = Vec::new();
+        for r in 0..side {
+            for c in 0..side {
+                if c + 1 < side {
+                    pairs.push((id(r, c), id(r, c + 1)));
+                }
+                if r + 1 < side {
+                    pairs.push((id(r, c), id(r + 1, c)));
+                }
+                if r + 1 < side && c + 1 < side {
+                    pairs.push((id(r, c), id(r + 1, c + 1)));
+                }
+            }
+        }
+        let p = BlockPattern::new(n, pairs.iter().copied());
+        let mut a = BlockMatrix::zeros(&p);
+        for i in 0..n as u32 {
+            a.blocks[p.index(i, i)] += Mat3::IDENTITY * 1.0;
+        }
+        for (k, &(i, j)) in pairs.iter().enumerate() {
+            // Anisotropic couplings, so that the 3x3 blocks are not multiples of the identity.
+            let d = Vec3::new(1.0, 0.3 + 0.1 * (k % 3) as f64, 0.2).normalize();
+            let kij = Mat3::IDENTITY * 300.0 + outer_product(d) * 700.0;
+            a.blocks[p.index(i, i)] += kij;
+            a.blocks[p.index(j, j)] += kij;
+            a.blocks[p.index(i, j)] -= kij;
+            a.blocks[p.index(j, i)] -= kij;
+        }
+        let b: Vec<Vec3> = (0..n).map(|i| Vec3::new((i as f64 * 0.1).sin(), -1.0, (i as f64 * 0.37).cos())).collect();
+        let mut f = Filter::free();
+        let mut x = vec![Vec3::ZERO; n];
+        for i in (0..n).step_by(97) {
+            let nrm = Vec3::new(0.2, 1.0, 0.1).normalize();
+            f.constrain(i, Mat3::IDENTITY - outer_product(nrm));
+            x[i] = nrm * 0.05; // prescribed normal velocity change
+        }
+        for i in (5..n).step_by(401) {
+            f.constrain(i, Mat3::ZERO);
+            x[i] = Vec3::new(0.01, 0.0, -0.02);
+        }
+        (p, a, b, f, x)
+    }
+
+    fn outer_product(d: Vec3) -> Mat3 {
+        Mat3::from_cols(d * d.x, d * d.y, d * d.z)
+    }
+
+    #[test]
+    fn ssor_solves_what_block_jacobi_solves_in_fewer_iterations_on_any_thread_count() {
+        let (p, a, b, f, x0) = stiff_sheet(60); // 3600 nodes: two sweep ranges
+        assert!(p.rows() > SWEEP_CHUNK);
+        let order = sweep_order(&p);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..p.rows() as u32).collect::<Vec<_>>(), "the sweep order is a permutation");
+        let mut xj = x0.clone();
+        let jacobi = solve(&a, &p, &b, &f, &mut xj, 1e-10, 5000, Preconditioner::BlockJacobi);
+        let run = |threads: usize| {
+            let mut x = x0.clone();
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pre = Preconditioner::Ssor { omega: 1.0, order: &order };
+            let st = pool.install(|| solve(&a, &p, &b, &f, &mut x, 1e-10, 5000, pre));
+            (x, st)
+        };
+        let (xs, ssor) = run(1);
+        assert!(jacobi.converged && ssor.converged, "{jacobi:?} {ssor:?}");
+        assert!(
+            2 * ssor.iterations < jacobi.iterations,
+            "SSOR {} iterations, block Jacobi {}",
+            ssor.iterations,
+            jacobi.iterations
+        );
+        let scale = xj.iter().map(|v| v.length()).fold(0.0, f64::max);
+        for (i, (s, j)) in xs.iter().zip(&xj).enumerate() {
+            assert!((*s - *j).length() < 1e-6 * scale, "node {i}: SSOR {s}, block Jacobi {j}");
+        }
+        // The prescribed directions are kept exactly.
+        for &(i, si) in &f.constrained {
+            let i = i as usize;
+            let fixed = |v: Vec3| v - si * v;
+            assert!((fixed(xs[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
+        }
+        let (x2, st2) = run(2);
+        assert_eq!(st2.iterations, ssor.iterations);
+        assert!(xs.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
     }
 }

@@ -215,6 +215,13 @@ pub struct SimConfig {
     /// the static rule. At 200 all four come to rest in 31-88 steps.
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
+    /// CG's preconditioner while draping: SSOR with this relaxation factor in (0, 2), or block Jacobi for
+    /// 0 (see `gf_sim::cg::solve_ssor`). Draping solves converge, so the preconditioner changes how fast,
+    /// not what: in `cotton_jersey` a skirt's draping steps took 100-250 iterations instead of 300-650,
+    /// and over 37 drapes on a woman and a man (one thread each) the median drape took 9.9 s instead of
+    /// 14.6 with the same number clean (35). Over 1.5 it took more iterations than at 1. Sewing keeps block
+    /// Jacobi: its solves stop at `sewing_cg_max_iterations` by design, and its behaviour was tuned there.
+    pub ssor_omega: f64,
     /// A drape not at rest after this many draping steps solves ten times more tightly from then on. The
     /// error a solve leaves can feed a slow swing through friction: a flared denim skirt swung at 1.5 s
     /// periods for 600 steps (its kinetic energy growing from 0.03 to 2.7 within a swing, where air damping
@@ -266,6 +273,7 @@ impl Default for SimConfig {
             floor: true,
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,
+            ssor_omega: 1.0,
             cg_tighten_after_steps: 100,
             material: Material::default(),
             fabric: None,
@@ -307,13 +315,6 @@ impl SimConfig {
         self.cg_tolerance / self.stiffness_factor()
     }
 
-    /// Whether the second contact solve (nodes the solve's own velocities bring into the contact band are
-    /// constrained and the system solved again) runs while sewing too, not only under gravity: for cloth at
-    /// least 3 times as stiff for its weight as the default material (the wovens; not the knits). Stiff cloth
-    /// moves as a whole, so the first predictions miss the nodes it pushes into the body, which are then
-    /// projected out through the cloth over them: on at the reference templates' defaults, 9 of 10 are clean
-    /// in `cotton_shirting` (4 off) and 7 of 10 in `silk_chiffon` (2 off). On for the knits, it held
-    /// GarmentCode seams apart while sewing (3 of 30 shared designs in `cotton_jersey` failed).
     /// The sewing hold for a garment in this state: at its current (placed) height, critically damped.
     pub fn sewing_hold(&self, mass: &[f64], state: &crate::step::State) -> Option<crate::step::Hold> {
         (self.sewing_hold_stiffness > 0.0).then(|| crate::step::Hold {
@@ -323,6 +324,13 @@ impl SimConfig {
         })
     }
 
+    /// Whether the second contact solve (nodes the solve's own velocities bring into the contact band are
+    /// constrained and the system solved again) runs while sewing too, not only under gravity: for cloth at
+    /// least 3 times as stiff for its weight as the default material (the wovens; not the knits). Stiff cloth
+    /// moves as a whole, so the first predictions miss the nodes it pushes into the body, which are then
+    /// projected out through the cloth over them: on at the reference templates' defaults, 9 of 10 are clean
+    /// in `cotton_shirting` (4 off) and 7 of 10 in `silk_chiffon` (2 off). On for the knits, it held
+    /// GarmentCode seams apart while sewing (3 of 30 shared designs in `cotton_jersey` failed).
     pub fn second_contact_solve_while_sewing(&self) -> bool {
         self.stiffness_factor() >= 3.0
     }
@@ -456,6 +464,12 @@ impl SimConfig {
             return Err(ConfigError::Invalid {
                 field: "sewing_softening".into(),
                 message: format!("must be at most 1 (1 = no softening), found {}", self.sewing_softening),
+            });
+        }
+        if !(0.0..2.0).contains(&self.ssor_omega) {
+            return Err(ConfigError::Invalid {
+                field: "ssor_omega".into(),
+                message: format!("must be at least 0 (0 = block Jacobi) and below 2, found {}", self.ssor_omega),
             });
         }
         if self.cg_max_iterations == 0 || self.sewing_cg_max_iterations == 0 {

@@ -67,6 +67,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         max_speed: cfg.max_speed,
         cg_tolerance: cfg.draping_cg_tolerance(),
         cg_max_iterations: cfg.draping_cg_max_iterations(),
+        ssor_omega: cfg.ssor_omega,
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
         static_friction: gravity > 0.0,
@@ -134,6 +135,7 @@ pub fn drape_observed(
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     p.cg_tolerance = cfg.cg_tolerance;
+    p.ssor_omega = 0.0;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
     p.hold = cfg.sewing_hold(&sew.mass, &state);

@@ -2,7 +2,7 @@
 //! (M + h D + h^2 H) dv = h (f - h H v), D = alpha M + beta H_elastic, solved by filtered PCG; body contacts
 //! constrain the normal velocity inside the solve, friction is applied from the constraint impulse.
 
-use crate::cg::{solve, CgStats, Filter};
+use crate::cg::{solve, CgStats, Filter, Preconditioner};
 use crate::collider::{Collider, Proximity};
 use crate::config::Material;
 use crate::math::{outer, Mat3, Vec3};
@@ -32,6 +32,8 @@ pub struct StepParams {
     pub max_speed: f64,
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
+    /// SSOR's relaxation factor for CG's preconditioner (see [`crate::cg::solve_ssor`]); 0 = block Jacobi.
+    pub ssor_omega: f64,
     pub spring_stiffness: f64,
     pub spring_force_cap: f64,
     /// Contacts may stick (static friction); off while sewing, where panels must slide around the body.
@@ -312,7 +314,12 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             constrain(i, c, &mut filter, &mut dv);
         }
     }
-    let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations);
+    let pre = if p.ssor_omega > 0.0 {
+        Preconditioner::Ssor { omega: p.ssor_omega, order: &m.sweep_order }
+    } else {
+        Preconditioner::BlockJacobi
+    };
+    let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
     // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
     // system solved again from where it was. Left free, they ended inside the body and were projected out
@@ -328,7 +335,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             contacts[i] = Some(c);
         }
         let first = cg.iterations;
-        cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations);
+        cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
         cg.iterations += first;
     }
     // Friction from the normal impulse of each contact: lambda = n . (A dv - b).
