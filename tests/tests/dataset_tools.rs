@@ -24,8 +24,10 @@ fn run_dataset(seed: u64) -> PathBuf {
         "templates": [{"builtin": "skirt_flared", "count": 3}, {"builtin": "skirt_pencil_4", "count": 2}],
         "stages": ["sample", "drape", "scan", "render"],
         // A step budget some garments need more than (they are flagged `static_equilibrium`), so that the
-        // tools have flagged and clean garments to tell apart, whatever the solver does at 5 cm.
-        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 49},
+        // tools have flagged and clean garments to tell apart. At 5 cm these five come to rest after 48-55
+        // draping steps or need 67-68 (block Jacobi or SSOR while draping): 60 sits in the gap. At 49 the
+        // SSOR drapes, needing 50-55, were all flagged.
+        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 60},
         "render": {"size": 48},
     });
     let cfg_file = dir.join("cfg.json");
