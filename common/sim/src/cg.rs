@@ -147,28 +147,8 @@ pub fn solve(
             break; // not positive definite along c (should not happen with PSD energies + mass)
         }
         let alpha = delta / cq;
-        // x += alpha c, r -= alpha q, s = P r and r . s.
         let old = delta;
-        delta = x
-            .par_chunks_mut(CHUNK)
-            .zip(r.par_chunks_mut(CHUNK))
-            .zip(s.par_chunks_mut(CHUNK))
-            .zip(c.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)).zip(precond.par_chunks(CHUNK)))
-            .map(|(((xs, rs), ss), ((cs, qs), ps))| {
-                let mut sum = 0.0;
-                for (((x, r), s), ((c, q), pc)) in
-                    xs.iter_mut().zip(rs.iter_mut()).zip(ss.iter_mut()).zip(cs.iter().zip(qs).zip(ps))
-                {
-                    *x += *c * alpha;
-                    *r -= *q * alpha;
-                    *s = *pc * *r;
-                    sum += r.dot(*s);
-                }
-                sum
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum();
+        delta = step_and_precondition(x, &mut r, &mut s, &c, &q, &precond, alpha);
         let beta = delta / old;
         // c = S (s + beta c).
         c.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).enumerate().for_each(|(ci, (cs, ss))| {
@@ -180,6 +160,38 @@ pub fn solve(
     }
     let rel = (delta.max(0.0) / delta0).sqrt();
     CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+}
+
+/// The CG update of one iteration: x += alpha c, r -= alpha q, s = P r for the block-diagonal P (one 3x3
+/// block per node); returns r . s (partial sums added in chunk order).
+fn step_and_precondition(
+    x: &mut [Vec3],
+    r: &mut [Vec3],
+    s: &mut [Vec3],
+    c: &[Vec3],
+    q: &[Vec3],
+    p: &[Mat3],
+    alpha: f64,
+) -> f64 {
+    x.par_chunks_mut(CHUNK)
+        .zip(r.par_chunks_mut(CHUNK))
+        .zip(s.par_chunks_mut(CHUNK))
+        .zip(c.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)).zip(p.par_chunks(CHUNK)))
+        .map(|(((xs, rs), ss), ((cs, qs), ps))| {
+            let mut sum = 0.0;
+            for (((x, r), s), ((c, q), pc)) in
+                xs.iter_mut().zip(rs.iter_mut()).zip(ss.iter_mut()).zip(cs.iter().zip(qs).zip(ps))
+            {
+                *x += *c * alpha;
+                *r -= *q * alpha;
+                *s = *pc * *r;
+                sum += r.dot(*s);
+            }
+            sum
+        })
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum()
 }
 
 /// Nodes per independent sweep of [`solve_ssor`]: the Gauss-Seidel sweeps run inside fixed ranges of this
@@ -383,27 +395,7 @@ pub fn solve_ssor(
         }
         let alpha = delta / cq;
         let old = delta;
-        // ŷ += alpha c, r -= alpha q, s = D~ r and r . s.
-        delta = yh
-            .par_chunks_mut(CHUNK)
-            .zip(r.par_chunks_mut(CHUNK))
-            .zip(sr.par_chunks_mut(CHUNK))
-            .zip(c.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)).zip(dt.par_chunks(CHUNK)))
-            .map(|(((ys, rs), ss), ((cs, qs), ds))| {
-                let mut sum = 0.0;
-                for (((y, r), s), ((c, q), d)) in
-                    ys.iter_mut().zip(rs.iter_mut()).zip(ss.iter_mut()).zip(cs.iter().zip(qs).zip(ds))
-                {
-                    *y += *c * alpha;
-                    *r -= *q * alpha;
-                    *s = *d * *r;
-                    sum += r.dot(*s);
-                }
-                sum
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum();
+        delta = step_and_precondition(&mut yh, &mut r, &mut sr, &c, &q, &dt, alpha);
         let beta = delta / old;
         c.par_iter_mut().zip(sr.par_iter()).for_each(|(c, s)| *c = *s + *c * beta);
         it += 1;
