@@ -413,6 +413,7 @@ pub fn solve_ssor(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::outer;
 
     #[test]
     fn solves_a_spd_chain_with_a_constraint() {
@@ -481,7 +482,7 @@ mod tests {
         for (k, &(i, j)) in pairs.iter().enumerate() {
             // Anisotropic couplings, so that the 3x3 blocks are not multiples of the identity.
             let d = Vec3::new(1.0, 0.3 + 0.1 * (k % 3) as f64, 0.2).normalize();
-            let kij = Mat3::IDENTITY * 300.0 + outer_product(d) * 700.0;
+            let kij = Mat3::IDENTITY * 300.0 + outer(d, d) * 700.0;
             a.blocks[p.index(i, i)] += kij;
             a.blocks[p.index(j, j)] += kij;
             a.blocks[p.index(i, j)] -= kij;
@@ -492,7 +493,7 @@ mod tests {
         let mut x = vec![Vec3::ZERO; n];
         for i in (0..n).step_by(97) {
             let nrm = Vec3::new(0.2, 1.0, 0.1).normalize();
-            f.constrain(i, Mat3::IDENTITY - outer_product(nrm));
+            f.constrain(i, Mat3::IDENTITY - outer(nrm, nrm));
             x[i] = nrm * 0.05; // prescribed normal velocity change
         }
         for i in (5..n).step_by(401) {
@@ -500,10 +501,6 @@ mod tests {
             x[i] = Vec3::new(0.01, 0.0, -0.02);
         }
         (p, a, b, f, x)
-    }
-
-    fn outer_product(d: Vec3) -> Mat3 {
-        Mat3::from_cols(d * d.x, d * d.y, d * d.z)
     }
 
     #[test]
