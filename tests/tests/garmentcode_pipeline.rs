@@ -178,3 +178,46 @@ fn arms_apart_from_the_torso_are_found_on_an_a_pose_body_only() {
     let below_shoulders = arm.iter().zip(&ours.positions).filter(|(a, p)| **a && p.y < lo + 0.7 * (hi - lo)).count();
     assert_eq!(below_shoulders, 0, "a T-pose body has no arm below its shoulders");
 }
+
+/// GarmentCodeData's waist attachment: a lone waistband far looser than the hips (gc_006: 148 cm round on
+/// `mean_all`'s 103 cm hips) is held at the body's waist, read from `mean_all.yaml` beside the OBJ, by
+/// `drape` and by `run` alike; with the attachment off it falls to the floor.
+#[test]
+fn a_loose_garmentcode_waistband_is_held_at_the_waist_of_the_body_measurement_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = garmentcode_spec(&design("gc_006"));
+    let waist = 171.99 - 26.3262 - 36.8913;
+    let body = mean_all();
+    let drape = |sim: Value, out: &str| -> Value {
+        let sim_file = dir.path().join(format!("{out}.json"));
+        std::fs::write(&sim_file, sim.to_string()).unwrap();
+        let out = dir.path().join(out);
+        let args = ["drape", spec.to_str().unwrap(), "--body", body.to_str().unwrap()];
+        let rest = ["--sim", sim_file.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        assert_eq!(garmentfarm(&[&args[..], &rest[..]].concat()), 0);
+        read_json(&out.join("gc_006_sim_stats.json"))
+    };
+    let held = drape(json!({"resolution_cm": RESOLUTION}), "held");
+    assert_eq!(held["outcome"], "ok", "{held}");
+    let band = &held["attachments"]["lower_interface"];
+    assert!((band["level_cm"].as_f64().unwrap() - waist).abs() < 1e-9, "{held}");
+    assert!(band["vertices"].as_u64().unwrap() > 10, "{held}");
+    assert!(held["attachments"].get("strapless_top").is_none(), "a waistband has no strapless top: {held}");
+    let free = drape(json!({"resolution_cm": RESOLUTION, "attachment_s": 0}), "free");
+    assert!(free["fails"].as_array().unwrap().contains(&json!("slid_off")), "{free}");
+    assert!(free["attachments"].is_null(), "{free}");
+    // The farm reads the same file when the run config names the body.
+    let cfg = json!({
+        "templates": [{"spec": spec.to_str().unwrap()}],
+        "body": {"obj": body.to_str().unwrap()},
+        "stages": ["sample", "drape"],
+        "sim": {"resolution_cm": RESOLUTION},
+    });
+    let cfg_file = dir.path().join("run.json");
+    std::fs::write(&cfg_file, cfg.to_string()).unwrap();
+    let out = dir.path().join("data");
+    assert_eq!(garmentfarm(&["run", cfg_file.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]), 0);
+    let stats = read_json(&out.join("gc_006/gc_006_sim_stats.json"));
+    assert_eq!(stats["outcome"], "ok", "{stats}");
+    assert_eq!(stats["attachments"], held["attachments"]);
+}

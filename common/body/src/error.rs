@@ -37,6 +37,9 @@ pub enum BodyError {
     /// The OBJ has vertices but no faces.
     #[error("body `{}`: no faces", path.display())]
     NoFaces { path: PathBuf },
+    /// A GarmentCode measurement file beside the OBJ cannot be read or lacks a field it needs.
+    #[error("body measurements `{}`: {message}", path.display())]
+    Measurements { path: PathBuf, message: String },
     /// A vertex coordinate is NaN or infinite (`vertex` is 1-based, as OBJ faces count).
     #[error("body `{}`: vertex {vertex} (line {line}) has a non-finite coordinate", path.display())]
     NonFiniteVertex { path: PathBuf, vertex: usize, line: usize },

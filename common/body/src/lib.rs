@@ -50,7 +50,7 @@ mod shape;
 pub use deform::{station_factor, BUST_Y, FLOOR_Y, HIP_Y, WAIST_Y};
 pub use error::{BodyError, BodyWarning, MeshDefect};
 pub use generate::{default_body, generate, place_for, GRID_STEP_CM};
-pub use load::{load_obj, unit_scale, LoadedBody};
+pub use load::{garmentcode_levels, load_obj, unit_scale, GarmentCodeLevels, LoadedBody};
 pub use measure::{measure, TapeMeasurements};
 pub use measurements::{BodyMeasurements, Sex};
 pub use mesh::BodyMesh;

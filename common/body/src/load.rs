@@ -175,3 +175,61 @@ fn warnings(mesh: &BodyMesh, topology: &TopologyReport) -> Vec<BodyWarning> {
     }
     w
 }
+
+/// The planes GarmentCodeData's simulator attaches labelled edges to (GARMENTCODE.md 4), from a GarmentCode
+/// body's measurements (cm, feet at y = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GarmentCodeLevels {
+    /// `height - head_l - waist_line`: where `lower_interface` edges (waistbands) are held.
+    pub waist_cm: f64,
+    /// `height - head_l - armscye_depth`: where `strapless_top` edges are held.
+    pub strapless_cm: f64,
+}
+
+/// The attachment levels of the body in `obj`, from GarmentCode's measurement file beside it (`mean_all.yaml`
+/// for `mean_all.obj`, GarmentCode's convention). `None` when there is no such file; an error (naming the
+/// file and the field) when it is there but unreadable or incomplete.
+pub fn garmentcode_levels(obj: &Path) -> Result<Option<GarmentCodeLevels>, BodyError> {
+    let path = obj.with_extension("yaml");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(BodyError::Measurements { path, message: e.to_string() }),
+    };
+    let bad = |message: String| BodyError::Measurements { path: path.clone(), message };
+    let v: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let num = |key: &str| {
+        v.get("body")
+            .and_then(|b| b.get(key))
+            .and_then(serde_yaml::Value::as_f64)
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(format!("body.{key}: missing or not a number (cm)")))
+    };
+    let head = num("height")? - num("head_l")?;
+    Ok(Some(GarmentCodeLevels { waist_cm: head - num("waist_line")?, strapless_cm: head - num("armscye_depth")? }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_garmentcode_levels_come_from_the_measurement_file_beside_the_obj() {
+        let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/garmentcode/bodies");
+        let levels = garmentcode_levels(&shared.join("mean_all.obj")).unwrap().unwrap();
+        assert!((levels.waist_cm - (171.99 - 26.3262 - 36.8913)).abs() < 1e-9, "{levels:?}");
+        assert!((levels.strapless_cm - (171.99 - 26.3262 - 12.8679)).abs() < 1e-9, "{levels:?}");
+        let dir = tempfile::tempdir().unwrap();
+        let obj = dir.path().join("body.obj");
+        assert!(garmentcode_levels(&obj).unwrap().is_none(), "no measurement file, no level");
+        std::fs::write(dir.path().join("body.yaml"), "body:\n  height: 170\n  head_l: 25\n").unwrap();
+        let e = garmentcode_levels(&obj).unwrap_err().to_string();
+        assert!(e.contains("body.yaml") && e.contains("body.waist_line"), "{e}");
+        std::fs::write(dir.path().join("body.yaml"), "body:\n  height: 170\n  head_l: 25\n  waist_line: 30\n").unwrap();
+        let e = garmentcode_levels(&obj).unwrap_err().to_string();
+        assert!(e.contains("body.yaml") && e.contains("body.armscye_depth"), "{e}");
+        std::fs::write(dir.path().join("body.yaml"), "body: [1, 2\n").unwrap();
+        let e = garmentcode_levels(&obj).unwrap_err().to_string();
+        assert!(e.contains("body.yaml"), "{e}");
+    }
+}

@@ -76,6 +76,8 @@ pub struct PanelMesh {
     pub name: String,
     /// The spec panel's GarmentCode label (`body`, `leg`, `arm`), if any.
     pub label: Option<String>,
+    /// The spec edges' GarmentCode labels (`lower_interface`, `right_collar`, ...), in edge order.
+    pub edge_labels: Vec<Option<String>>,
     pub first_vertex: usize,
     pub vertex_count: usize,
     /// The first `boundary_count` vertices of the panel form its outline, in loop order.
@@ -122,6 +124,19 @@ impl Garment {
         } else {
             &self.panels[self.vertex_panel[v].0].name
         }
+    }
+
+    /// Per vertex: whether it lies on an edge labelled `label` (GarmentCode's edge labels, GARMENTCODE.md 4).
+    pub fn on_edges_labelled(&self, label: &str) -> Vec<bool> {
+        let mut on = vec![false; self.uv.len()];
+        for (panel, edges) in self.panels.iter().zip(&self.edge_vertices) {
+            for (l, vertices) in panel.edge_labels.iter().zip(edges) {
+                if l.as_deref() == Some(label) {
+                    vertices.iter().for_each(|&v| on[v as usize] = true);
+                }
+            }
+        }
+        on
     }
 
     pub fn seam_pair_count(&self) -> usize {
@@ -194,6 +209,7 @@ pub fn assemble(spec: &Spec, opts: &AssemblyOptions) -> Result<Garment, MeshErro
         g.panels.push(PanelMesh {
             name: panel.name.clone(),
             label: panel.label.clone(),
+            edge_labels: panel.edges.iter().map(|e| e.label.clone()).collect(),
             first_vertex: base,
             vertex_count: tri.vertices.len(),
             boundary_count: nb,

@@ -4,6 +4,7 @@
 //! Units: cm, kg, s. Stiffnesses are per unit rest area (kg/s^2 = N/m), bending in kg cm^2/s^2.
 
 use crate::fabric::{FabricRecord, FabricSpec};
+use crate::model::Attached;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -229,6 +230,32 @@ pub struct SimConfig {
     /// steps with the body friction off and in 58 at the tighter tolerance. Tight from the first step, the
     /// built-in templates draped 40 % slower in denim; most drapes come to rest well before this.
     pub cg_tighten_after_steps: usize,
+    /// The height (cm, in the body's frame) of the body's waist: GarmentCode's `lower_interface` edges (the
+    /// top of a waistband, or of a skirt or trousers without one) are kept above it while sewing and for the
+    /// first `attachment_s` seconds of draping, as GarmentCodeData's simulator does (its `lower_interface`
+    /// attachment for its first 400 frames at 60 fps, to y = height - head_l - waist_line of the body's
+    /// measurement file; GARMENTCODE.md 4). Draping only, it came too late: sewing with no friction let
+    /// shorts slide 8-13 cm down the hips, and the attachment then yanked their waistband up in one step and
+    /// tore a seam 16 times its length. None: no attachment. `garmentfarm drape` and the farm take it from
+    /// the GarmentCode body's measurement file beside its OBJ (`mean_all.yaml` for `mean_all.obj`).
+    pub waist_level_cm: Option<f64>,
+    /// The height (cm) of the body's armpits, where GarmentCode's `strapless_top` edges (the top of a
+    /// strapless bodice) are kept above in the same way (GarmentCodeData: height - head_l - armscye_depth).
+    pub strapless_level_cm: Option<f64>,
+    /// How long (s) the attachments hold once draping starts.
+    pub attachment_s: f64,
+    /// The attachments' spring per unit mass (1/s^2), critically damped. Stiff enough that a waistband
+    /// carrying a long skirt sags well under a centimetre below the waist: each of its nodes carries up to
+    /// about a hundred nodes' weight (100 x 980 / 2e5 = 0.5 cm).
+    pub attachment_stiffness: f64,
+    /// Nodes of an attached edge that the spec placed more than this (cm) below their plane are left free:
+    /// that edge is not at the waist (or armpits). GarmentCode places a skirt's top at the waist, a dress's
+    /// bodice-skirt seam (also `lower_interface`) up to 32 cm below it (gc_025 of the shared designs; those
+    /// lifted 24 cm drape clean), a strapless top's neckline dip 15 cm below the armpits; a tunic's skirt
+    /// sewn on at mid-thigh (gc_015), 48-62 cm below the waist, pulled up to it bunched up over the chest.
+    /// Never lifting a node above where it was placed instead let a strapless dress's top slide down to the
+    /// bust.
+    pub attachment_reach_cm: f64,
     pub material: Material,
     /// The fabric per garment (`"fabric"` in the JSON: a preset name, `{"choose": [...]}`, or properties set
     /// or drawn log-uniform, on top of a preset or of `material`); none = `material` as it is. Resolved per
@@ -275,6 +302,11 @@ impl Default for SimConfig {
             cg_max_iterations: 200,
             ssor_omega: 1.0,
             cg_tighten_after_steps: 100,
+            waist_level_cm: None,
+            strapless_level_cm: None,
+            attachment_s: 400.0 / 60.0,
+            attachment_stiffness: 2e5,
+            attachment_reach_cm: 40.0,
             material: Material::default(),
             fabric: None,
             thresholds: Thresholds::default(),
@@ -313,6 +345,28 @@ impl SimConfig {
     /// speed on 4-5 % of its nodes for 200 steps at 1e-3 and came to rest in 20 steps at 1e-4.
     pub fn draping_cg_tolerance(&self) -> f64 {
         self.cg_tolerance / self.stiffness_factor()
+    }
+
+    /// The plane (cm) an attached label is kept above (see `waist_level_cm`), if any.
+    pub fn attachment_level(&self, attached: Attached) -> Option<f64> {
+        match attached {
+            Attached::Waist => self.waist_level_cm,
+            Attached::StraplessTop => self.strapless_level_cm,
+        }
+    }
+
+    /// The attachments while draping, `elapsed` seconds into it (see `waist_level_cm`), per [`Attached`].
+    pub fn attachments(&self, elapsed: f64) -> [Option<crate::step::Attachment>; Attached::ALL.len()] {
+        let k = self.attachment_stiffness;
+        Attached::ALL.map(|a| {
+            let level = self.attachment_level(a).filter(|_| elapsed < self.attachment_s && k > 0.0)?;
+            Some(crate::step::Attachment {
+                level,
+                stiffness: k,
+                damping: 2.0 * k.sqrt(),
+                reach: self.attachment_reach_cm,
+            })
+        })
     }
 
     /// The sewing hold for a garment in this state: at its current (placed) height, critically damped.
@@ -451,12 +505,24 @@ impl SimConfig {
             ("material.lockup_ratio", self.material.lockup_ratio),
             ("non_static_fraction", self.non_static_fraction),
             ("stiffening_gravity_exponent", self.stiffening_gravity_exponent),
+            ("attachment_s", self.attachment_s),
+            ("attachment_stiffness", self.attachment_stiffness),
+            ("attachment_reach_cm", self.attachment_reach_cm),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::Invalid {
                     field: field.into(),
                     message: format!("must be a number >= 0, found {v}"),
+                });
+            }
+        }
+        for (field, level) in [("waist_level_cm", self.waist_level_cm), ("strapless_level_cm", self.strapless_level_cm)]
+        {
+            if let Some(w) = level.filter(|w| !w.is_finite()) {
+                return Err(ConfigError::Invalid {
+                    field: field.into(),
+                    message: format!("must be a number, found {w}"),
                 });
             }
         }

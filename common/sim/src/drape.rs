@@ -5,7 +5,7 @@
 use crate::collider::Collider;
 use crate::config::SimConfig;
 use crate::math::Vec3;
-use crate::model::{Model, ModelError};
+use crate::model::{Attached, Model, ModelError};
 use crate::step::{settle_contacts, step, MaterialParams, State, StepParams, StepReport, Workspace};
 use gf_mesh::{Garment, WeldMap};
 use std::ops::ControlFlow;
@@ -74,6 +74,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         stick_speed: 0.5 * cfg.static_speed,
         second_contact_solve: gravity > 0.0 || cfg.second_contact_solve_while_sewing(),
         hold: None,
+        attachments: [None; Attached::ALL.len()],
     }
 }
 
@@ -139,6 +140,9 @@ pub fn drape_observed(
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
     p.hold = cfg.sewing_hold(&sew.mass, &state);
+    // The attachments hold from the first sewing step (a garment must not slide down the body while its
+    // seams close), and for `attachment_s` of draping.
+    p.attachments = cfg.attachments(0.0);
     // A soft membrane while sewing: a tight fit stretches as a whole to close its seams, instead of the
     // weld stretching the edges next to them (see `SimConfig::sewing_softening`).
     let membrane = p.material.membrane;
@@ -223,6 +227,13 @@ pub fn drape_observed(
         let pending = !springs.is_empty();
         let model = Model::new(garment, &weld, springs, cfg.material.density)?;
         let mut state = State { x: weld.node_positions(&vx), v: weld.node_positions(&vv) };
+        for (a, nodes) in Attached::ALL.iter().zip(&model.attached) {
+            if let (Some(level), false) = (cfg.attachment_level(*a), nodes.is_empty()) {
+                let ys = nodes.iter().map(|&(i, _)| state.x[i as usize].y);
+                let (low, high) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
+                tracing::debug!(label = a.label(), level, low, high, nodes = nodes.len(), "attached edges");
+            }
+        }
         let mut ws = Workspace::new(&model);
         let mut rebuild = false;
         while log.steps < cfg.max_steps {
@@ -238,6 +249,7 @@ pub fn drape_observed(
                 p.material.membrane = membrane;
                 p.gravity = cfg.gravity;
             }
+            p.attachments = cfg.attachments(log.steps as f64 * cfg.time_step);
             if log.steps == cfg.cg_tighten_after_steps {
                 p.cg_tolerance = 0.1 * cfg.draping_cg_tolerance();
             }

@@ -44,10 +44,35 @@ pub struct Model {
     /// their panels are placed around the hips with the A-pose hands between front and back, and the side
     /// seams must close through them.
     pub ignores_arms: Vec<bool>,
+    /// Per [`Attached`] edge label, the nodes on edges with that label, increasing, each with the height the
+    /// spec placed it at: what its attachment holds ([`crate::step::Attachment`]).
+    pub attached: [Vec<(u32, f64)>; Attached::ALL.len()],
 }
 
 /// GarmentCode's panel label of lower-body panels, whose cloth passes through the arms.
 pub const LOWER_BODY_LABEL: &str = "leg";
+
+/// The GarmentCode edges that GarmentCodeData's simulator attaches to a horizontal plane of the body for its
+/// first 400 frames (GARMENTCODE.md 4), each kept above its plane (see [`crate::step::Attachment`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attached {
+    /// `lower_interface`: the top of a waistband, or of a skirt or trousers without one; at the waist.
+    Waist,
+    /// `strapless_top`: the top edge of a strapless top; at the armpits.
+    StraplessTop,
+}
+
+impl Attached {
+    pub const ALL: [Attached; 2] = [Attached::Waist, Attached::StraplessTop];
+
+    /// GarmentCode's edge label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Attached::Waist => "lower_interface",
+            Attached::StraplessTop => "strapless_top",
+        }
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -154,6 +179,18 @@ impl Model {
             let panel = &g.panels[g.vertex_panel[v].0];
             ignores_arms[node as usize] &= panel.label.as_deref() == Some(LOWER_BODY_LABEL);
         }
+        let attached = Attached::ALL.map(|a| {
+            let mut nodes: Vec<u32> = g
+                .on_edges_labelled(a.label())
+                .iter()
+                .zip(&weld.node_of_vertex)
+                .filter(|(on, _)| **on)
+                .map(|(_, &node)| node)
+                .collect();
+            nodes.sort_unstable();
+            nodes.dedup();
+            nodes.into_iter().map(|i| (i, placed[i as usize].y)).collect()
+        });
         Ok(Self {
             n,
             node_of_vertex: weld.node_of_vertex.clone(),
@@ -173,6 +210,7 @@ impl Model {
             self_exclude,
             edges,
             ignores_arms,
+            attached,
         })
     }
 }

@@ -6,7 +6,7 @@ use crate::collider::{Collider, Floor, NoCollider, Sphere};
 use crate::config::SimConfig;
 use crate::drape::drape;
 use crate::math::Vec3;
-use crate::model::Model;
+use crate::model::{Attached, Model};
 use crate::step::{step, State, StepParams, Workspace};
 use gf_mesh::{assemble, AssemblyOptions, Garment, WeldMap};
 
@@ -251,4 +251,68 @@ fn the_second_contact_solve_stops_nodes_that_only_the_solve_moves_toward_the_bod
     assert!(without < -10.0, "the blow reaches the bottom edge: {without} cm/s");
     assert!(contacts_with >= bottom.len(), "{contacts_with} contacts");
     assert!(with >= -1e-6, "the bottom edge still approaches the floor at {with} cm/s");
+}
+
+#[test]
+fn an_attachment_catches_its_labelled_edge_at_its_level_and_lets_it_go_after_its_time() {
+    // A vertical sheet whose top edge, placed at y = 100, is labelled as GarmentCode labels the top of a
+    // waistband (or of a strapless top). With its label's level 5 cm lower, it falls onto the level and
+    // hangs there (one-sided: nothing pulls it down to it, and the cloth below is free), never on the other
+    // label's level 50 cm higher; with its label's level 20 cm higher, it is lifted to it; 60 cm higher,
+    // beyond the reach, it falls free. The attachment released after a second, it falls on.
+    let cases = [(95.0, Some(95.0)), (120.0, Some(120.0)), (160.0, None)];
+    for (attached, (level, held_at)) in Attached::ALL.into_iter().flat_map(|a| cases.map(|c| (a, c))) {
+        let text = r#"{"pattern": {"panels": {"band": {"vertices": [[0, 0], [20, 0], [20, 20], [0, 20]],
+            "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3], "label": "LABEL"},
+            {"endpoints": [3, 0]}], "translation": [-10, 80, 0], "rotation": [0, 0, 0]}}, "stitches": []},
+            "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#
+            .replace("LABEL", attached.label());
+        let (spec, _) = gf_pattern::load_spec_str(&text).unwrap();
+        let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+        let (waist, strapless) = match attached {
+            Attached::Waist => (level, 150.0),
+            Attached::StraplessTop => (150.0, level),
+        };
+        let mut cfg = SimConfig {
+            waist_level_cm: Some(waist),
+            strapless_level_cm: Some(strapless),
+            attachment_s: 1.0,
+            ..SimConfig::default()
+        };
+        cfg.material = crate::fabric::preset("denim").unwrap().apply(&cfg.material);
+        let m = Model::new(&g, &WeldMap::identity(g.uv.len()), Vec::new(), cfg.material.density).unwrap();
+        let top: Vec<usize> = (0..m.n).filter(|&i| g.positions[i].y > 100.0 - 1e-9).collect();
+        for other in Attached::ALL {
+            let want: Vec<(u32, f64)> =
+                if other == attached { top.iter().map(|&i| (i as u32, g.positions[i].y)).collect() } else { vec![] };
+            assert_eq!(m.attached[other as usize], want, "{attached:?}: nodes of {other:?}");
+        }
+        let top_y = |s: &State| -> (f64, f64) {
+            let ys = top.iter().map(|&i| s.x[i].y);
+            (ys.clone().fold(f64::INFINITY, f64::min), ys.fold(f64::NEG_INFINITY, f64::max))
+        };
+        let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+        let mut ws = Workspace::new(&m);
+        let mut p = params(&cfg, cfg.gravity);
+        for k in 0..60 {
+            p.attachments = cfg.attachments(k as f64 * cfg.time_step);
+            assert!(p.attachments.iter().all(|a| a.is_some() == (k < 30)), "{attached:?}, step {k}");
+            step(&m, &mut s, &NoCollider, &p, &mut ws);
+            if k == 1 && level < 100.0 {
+                assert!(top_y(&s).1 > 95.5, "{attached:?}: falling onto the level, not pulled down: {:?}", top_y(&s));
+            }
+            if k == 29 {
+                let (lo, hi) = top_y(&s);
+                let msg = format!("{attached:?} at {level}: the top edge at {lo}..{hi} cm");
+                match held_at {
+                    Some(at) => {
+                        assert!(lo > at - 0.5 && hi < at + 0.05, "{msg}, held at {at}");
+                        assert!(s.v.iter().all(|v| v.length() < 2.0), "{attached:?}: at rest");
+                    }
+                    None => assert!(hi < 90.0, "{msg}: out of reach, it falls"),
+                }
+            }
+        }
+        assert!(top_y(&s).1 < 80.0, "{attached:?}: released, it falls on: {:?}", top_y(&s));
+    }
 }

@@ -7,7 +7,7 @@ use crate::collider::{Collider, Proximity};
 use crate::config::Material;
 use crate::math::{outer, Mat3, Vec3};
 use crate::membrane::{evaluate, MembraneMaterial};
-use crate::model::Model;
+use crate::model::{Attached, Model};
 use crate::sparse::{BlockMatrix, CHUNK};
 use crate::spring::capped_spring;
 use gf_geom::{Bvh, Ray};
@@ -44,6 +44,41 @@ pub struct StepParams {
     pub second_contact_solve: bool,
     /// Hold the garment's height while sewing (see [`Hold`]).
     pub hold: Option<Hold>,
+    /// Per [`crate::model::Attached`] label, keep the model's nodes on those edges above a plane (see
+    /// [`Attachment`]).
+    pub attachments: [Option<Attachment>; Attached::ALL.len()],
+}
+
+/// GarmentCodeData's attachments (GARMENTCODE.md 4): the nodes of a garment's edges with one label
+/// ([`Model::attached`]: the waistband's top at the waist, a strapless top's at the armpits) are kept above
+/// the horizontal plane y = `level` by a one-sided spring of `stiffness` per unit mass (1/s^2), damped
+/// vertically by `damping` per unit mass (1/s), on each node below the plane at the start of the step.
+/// Implicit, like the cloth's forces. Nodes the spec placed more than `reach` below the plane are left
+/// free: their edge is not at that level (see `SimConfig::attachment_reach_cm`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attachment {
+    pub level: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+    pub reach: f64,
+}
+
+impl Attachment {
+    /// Energy, vertical force and its derivatives (d force / d y, d force / d v_y) on a node of mass `mass`
+    /// at height `y` moving vertically at `vy`: zero above the plane.
+    pub fn force(&self, mass: f64, y: f64, vy: f64) -> (f64, f64, f64, f64) {
+        let below = self.level - y;
+        if below <= 0.0 {
+            return (0.0, 0.0, 0.0, 0.0);
+        }
+        let (k, c) = (self.stiffness * mass, self.damping * mass);
+        (0.5 * k * below * below, k * below - c * vy, -k, -c)
+    }
+
+    /// Whether it holds a node the spec placed at height `placed_y` (within `reach` below the plane).
+    pub fn reaches(&self, placed_y: f64) -> bool {
+        self.level - placed_y <= self.reach
+    }
 }
 
 /// A hand holding the garment up at its height: while the garment's mass-weighted mean height `y` is below
@@ -225,6 +260,17 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             f * h - kv[i] * (h * h)
         })
         .collect();
+    for (attachment, nodes) in p.attachments.iter().zip(&m.attached) {
+        let Some(attachment) = attachment else { continue };
+        // (M - h df/dv - h^2 df/dx) dv = h (f + h df/dx v), vertically.
+        for &(i, _) in nodes.iter().filter(|(_, placed)| attachment.reaches(*placed)) {
+            let i = i as usize;
+            let (e, f, dfdy, dfdv) = attachment.force(m.mass[i], state.x[i].y, state.v[i].y);
+            energy += e;
+            b[i].y += h * (f + h * dfdy * state.v[i].y);
+            ws.a.blocks[m.diag_blocks[i]].y_axis.y -= h * dfdv + h * h * dfdy;
+        }
+    }
     let detours = sewing_detours(m, &state.x, collider, p.thickness);
     for ((s, idx), detour) in m.springs.iter().zip(&m.spring_blocks).zip(&detours) {
         let (i, j) = (s[0] as usize, s[1] as usize);
@@ -663,5 +709,23 @@ mod tests {
         let (a, b) = (Vec3::new(3.0, 9.85, 0.0), Vec3::new(-3.0, 9.85, 0.0));
         let target = sewing_detour(a, b, -Vec3::Y * 14.0, &ball, false, t).expect("a detour");
         assert!(target.length() > 10.0 + t && target.y > 0.0, "target {target:?}");
+    }
+
+    #[test]
+    fn the_attachment_force_is_minus_its_energy_gradient_with_exact_derivatives() {
+        let w = Attachment { level: 100.0, stiffness: 2e5, damping: 900.0, reach: 40.0 };
+        let (mass, d) = (2e-5, 1e-6);
+        for (y, vy) in [(99.0, 3.0), (99.9, -40.0), (90.0, 0.0)] {
+            let (_, f, dfdy, dfdv) = w.force(mass, y, vy);
+            let elastic = |y: f64| w.force(mass, y, 0.0);
+            let fd_grad = (elastic(y + d).0 - elastic(y - d).0) / (2.0 * d);
+            assert!((fd_grad + elastic(y).1).abs() < 1e-6 * (1.0 + elastic(y).1.abs()), "at {y}: fd {fd_grad}");
+            let fd_dy = (w.force(mass, y + d, vy).1 - w.force(mass, y - d, vy).1) / (2.0 * d);
+            let fd_dv = (w.force(mass, y, vy + d).1 - w.force(mass, y, vy - d).1) / (2.0 * d);
+            assert!((fd_dy - dfdy).abs() < 1e-6 * dfdy.abs(), "d/dy at {y}: fd {fd_dy} vs {dfdy}");
+            assert!((fd_dv - dfdv).abs() < 1e-6 * dfdv.abs(), "d/dv at {y}: fd {fd_dv} vs {dfdv}");
+            assert!(f.is_finite() && dfdy < 0.0 && dfdv < 0.0);
+        }
+        assert_eq!(w.force(mass, 100.5, -10.0), (0.0, 0.0, 0.0, 0.0), "nothing above the plane");
     }
 }

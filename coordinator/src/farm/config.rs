@@ -224,7 +224,16 @@ impl RunConfig {
             }
         }
         let section = |m: Option<Map<String, Value>>| Value::Object(m.unwrap_or_default());
-        let (sim, scan, render) = (section(raw.sim), section(raw.scan), section(raw.render));
+        let (mut sim, scan, render) = (section(raw.sim), section(raw.scan), section(raw.render));
+        // A GarmentCode body's attachment levels, from its measurement file beside the OBJ, go to the drape
+        // stage as the sim config would give them (so every worker drapes alike, and the run records them).
+        if let (BodySpec::Obj { path, .. }, Value::Object(m)) = (&body, &mut sim) {
+            let levels = gf_body::garmentcode_levels(path).map_err(|e| bad(file, "$.body.obj", e.to_string()))?;
+            if let Some(levels) = levels {
+                m.entry("waist_level_cm").or_insert(json!(levels.waist_cm));
+                m.entry("strapless_level_cm").or_insert(json!(levels.strapless_cm));
+            }
+        }
         // The stage settings are checked now, not as a dead letter per garment later.
         check_stage_settings(Stage::Drape, &sim, file, "$.sim")?;
         check_stage_settings(Stage::Scan, &scan, file, "$.scan")?;

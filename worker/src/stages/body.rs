@@ -16,6 +16,9 @@ pub struct Body {
     pub measurements: Option<gf_body::BodyMeasurements>,
     /// Our own body (the default or one we built): T-pose in the 2021 frame, origin near the pelvis.
     pub ours: bool,
+    /// GarmentCode's attachment levels of a body read from a file, from its measurement file beside it
+    /// ([`gf_body::garmentcode_levels`]): where the drape attaches GarmentCode's waistbands and strapless tops.
+    pub garmentcode_levels: Option<gf_body::GarmentCodeLevels>,
 }
 
 impl Body {
@@ -26,6 +29,7 @@ impl Body {
             triangles: m.triangles.clone(),
             measurements: None,
             ours: false,
+            garmentcode_levels: None,
         }
     }
 
@@ -84,7 +88,8 @@ pub fn load(path: Option<&Path>) -> Result<Body, StageError> {
             for w in &b.warnings {
                 tracing::warn!(body = %p.display(), "{w}");
             }
-            Ok(Body::from_mesh(p.display().to_string(), &b.mesh))
+            let garmentcode_levels = gf_body::garmentcode_levels(p).map_err(|e| StageError::input(e.to_string()))?;
+            Ok(Body { garmentcode_levels, ..Body::from_mesh(p.display().to_string(), &b.mesh) })
         }
     }
 }

@@ -71,7 +71,11 @@ pub fn drape_file_observed(
     let (name, spec) = load_spec(spec_path)?;
     body.check_fits(&spec, spec_path)?;
     output_dir(out_dir)?;
-    let (cfg, fabric) = cfg.for_garment(seed.unwrap_or_else(|| super::scan::seed_from_name(&name)));
+    let (mut cfg, fabric) = cfg.for_garment(seed.unwrap_or_else(|| super::scan::seed_from_name(&name)));
+    if let Some(levels) = body.garmentcode_levels {
+        cfg.waist_level_cm = cfg.waist_level_cm.or(Some(levels.waist_cm));
+        cfg.strapless_level_cm = cfg.strapless_level_cm.or(Some(levels.strapless_cm));
+    }
     let cfg = &cfg;
     let out = |suffix: &str| out_dir.join(format!("{name}_{suffix}"));
     let start = std::time::Instant::now();
@@ -181,6 +185,26 @@ pub fn drape_file_observed(
         "cg_iterations": l.cg_iterations,
         "cg_unconverged_steps": l.cg_unconverged_steps,
         "wall_time_s": l.wall_seconds,
+        "attachments": attachments(&g, cfg),
     });
     finish(failures, stats, d.weld.node_count, l.steps, l.sewing_steps, measures.locations.clone())
+}
+
+/// What the attachments held (`null` when nothing): per attached label, the level and the vertices on its
+/// edges within the attachment's reach, and for how long.
+fn attachments(g: &gf_mesh::Garment, cfg: &SimConfig) -> serde_json::Value {
+    let mut held = serde_json::Map::new();
+    for (a, attachment) in gf_sim::model::Attached::ALL.iter().zip(cfg.attachments(0.0)) {
+        let Some(attachment) = attachment else { continue };
+        let on = g.on_edges_labelled(a.label());
+        let vertices = on.iter().zip(&g.positions).filter(|(on, p)| **on && attachment.reaches(p.y)).count();
+        if vertices > 0 {
+            held.insert(a.label().into(), json!({"level_cm": attachment.level, "vertices": vertices}));
+        }
+    }
+    if held.is_empty() {
+        return serde_json::Value::Null;
+    }
+    held.insert("seconds".into(), json!(cfg.attachment_s));
+    serde_json::Value::Object(held)
 }
