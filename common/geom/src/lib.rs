@@ -40,6 +40,7 @@ mod pseudonormals;
 mod ray;
 mod ray_triangle;
 mod segment_checks;
+mod segment_segment;
 mod shapes;
 mod signed_distance;
 mod spatial_hash;
@@ -78,6 +79,7 @@ pub use ray_triangle::{ray_triangle, TriangleHit};
 pub use segment_checks::{
     edges_crossing_mesh, edges_crossing_mesh_where, self_intersection_hits, EdgeCrossings, SelfHits,
 };
+pub use segment_segment::{closest_points_on_segments, SegmentPoints};
 pub use signed_distance::{MeshSdf, SdfSample};
 pub use spatial_hash::{SpatialHash, MAX_CELLS_PER_ITEM};
 pub use tri_mesh::TriMesh;

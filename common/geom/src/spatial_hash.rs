@@ -13,6 +13,7 @@ use crate::aabb::Aabb;
 use crate::error::GeomError;
 use crate::math::Vec3;
 use crate::tri_mesh::check_count;
+use rayon::prelude::*;
 
 /// Cells one item may cover before the build refuses; beyond it the cell size is surely wrong for the data.
 pub const MAX_CELLS_PER_ITEM: u128 = 1 << 15;
@@ -29,6 +30,8 @@ pub struct SpatialHash {
     cell_size: f64,
     inv_cell_size: f64,
     boxes: Vec<Aabb>,
+    /// Per item, the lowest cell its box touches.
+    first_cells: Vec<[i64; 3]>,
     /// `entries[bucket_starts[b]..bucket_starts[b + 1]]` are the entries of hash bucket `b`, in id order.
     bucket_starts: Vec<usize>,
     entries: Vec<Entry>,
@@ -47,6 +50,7 @@ impl SpatialHash {
         }
         check_count("spatial hash item", aabbs.len())?;
         let mut entries = Vec::with_capacity(aabbs.len());
+        let mut first_cells = vec![[0; 3]; aabbs.len()];
         let (mut cell_min, mut cell_max) = ([i64::MAX; 3], [i64::MIN; 3]);
         for (index, b) in aabbs.iter().enumerate() {
             let finite = b.min.is_finite() && b.max.is_finite();
@@ -57,6 +61,7 @@ impl SpatialHash {
                 continue;
             }
             let (lo, hi) = (cell_of(b.min, inv_cell_size), cell_of(b.max, inv_cell_size));
+            first_cells[index] = lo;
             let cells = cell_count(lo, hi);
             if cells > MAX_CELLS_PER_ITEM {
                 return Err(GeomError::TooManyCells { index, cells, limit: MAX_CELLS_PER_ITEM });
@@ -93,6 +98,7 @@ impl SpatialHash {
             cell_size,
             inv_cell_size,
             boxes: aabbs.to_vec(),
+            first_cells,
             bucket_starts,
             entries: sorted,
             bucket_bits,
@@ -161,23 +167,27 @@ impl SpatialHash {
         self.query(&Aabb::from_point(p).inflated(radius), out);
     }
 
-    /// All pairs `[i, j]`, `i < j`, of items whose boxes overlap, sorted: the broad phase among one set (for
-    /// example cloth edges against cloth edges).
+    /// All pairs `[i, j]`, `i < j`, of items whose boxes overlap, each once: the broad phase among one set
+    /// (for example cloth edges against cloth edges). Two items meet in every cell both boxes touch; the pair
+    /// is taken in the first of them only (the lowest on every axis), so the buckets are scanned in parallel
+    /// and nothing needs deduplicating. The order is by bucket, then by id: fixed by the boxes and the cell
+    /// size, whatever the thread count, but not sorted.
     pub fn overlapping_pairs(&self) -> Vec<[u32; 2]> {
-        let mut pairs = Vec::new();
-        for b in 0..self.bucket_starts.len() - 1 {
-            let bucket = &self.entries[self.bucket_starts[b]..self.bucket_starts[b + 1]];
-            for (k, e) in bucket.iter().enumerate() {
-                for f in &bucket[k + 1..] {
-                    if e.cell == f.cell && e.id != f.id {
-                        pairs.push([e.id.min(f.id), e.id.max(f.id)]);
-                    }
-                }
-            }
-        }
-        pairs.sort_unstable();
-        pairs.dedup();
-        pairs.retain(|&[i, j]| self.boxes[i as usize].intersects(&self.boxes[j as usize]));
+        let pairs: Vec<[u32; 2]> = (0..self.bucket_starts.len() - 1)
+            .into_par_iter()
+            .with_min_len(256)
+            .flat_map_iter(|b| {
+                let bucket = &self.entries[self.bucket_starts[b]..self.bucket_starts[b + 1]];
+                bucket.iter().enumerate().flat_map(move |(k, e)| {
+                    bucket[k + 1..].iter().filter(move |f| f.cell == e.cell && f.id != e.id).filter_map(move |f| {
+                        let (i, j) = (e.id.min(f.id), e.id.max(f.id));
+                        let (fi, fj) = (self.first_cells[i as usize], self.first_cells[j as usize]);
+                        let first = (0..3).all(|a| e.cell[a] == fi[a].max(fj[a]));
+                        (first && self.boxes[i as usize].intersects(&self.boxes[j as usize])).then_some([i, j])
+                    })
+                })
+            })
+            .collect();
         pairs
     }
 }
@@ -242,7 +252,9 @@ mod tests {
                 }
             }
         }
-        assert_eq!(hash.overlapping_pairs(), brute_pairs);
+        let mut pairs = hash.overlapping_pairs();
+        pairs.sort_unstable();
+        assert_eq!(pairs, brute_pairs);
     }
 
     #[test]

@@ -206,6 +206,10 @@ pub struct SimConfig {
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
+    /// Self-collision also repels edges from edges, not only nodes from triangles (off: on GarmentCode's 30
+    /// designs it cut one spike fold's self-intersections from 502 to 318, but its impulses also kept other
+    /// tangles and a cuff's corner from settling; see README).
+    pub self_collision_edges: bool,
     /// The body stands on a floor (the plane through its lowest point; friction as on the body): long hems
     /// and trouser legs rest on it instead of hanging through it.
     pub floor: bool,
@@ -297,6 +301,7 @@ impl Default for SimConfig {
             max_speed: 300.0,
             thickness_cm: 0.3,
             self_thickness_cm: 0.25,
+            self_collision_edges: false,
             floor: true,
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,

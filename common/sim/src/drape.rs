@@ -64,6 +64,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         material: MaterialParams::from(&cfg.material),
         thickness: cfg.thickness_cm,
         self_thickness: cfg.self_thickness_cm,
+        self_edges: cfg.self_collision_edges,
         max_speed: cfg.max_speed,
         cg_tolerance: cfg.draping_cg_tolerance(),
         cg_max_iterations: cfg.draping_cg_max_iterations(),

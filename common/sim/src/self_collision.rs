@@ -11,113 +11,164 @@
 
 use crate::math::Vec3;
 use crate::model::Model;
-use gf_geom::{closest_point_on_triangle, Aabb, SpatialHash};
+use gf_geom::{closest_point_on_triangle, closest_points_on_segments, Aabb, SpatialHash};
 use rayon::prelude::*;
 
 /// Sweeps over the pairs: a node between several layers needs a few to settle its impulses.
 const SWEEPS: usize = 4;
 
-/// One close pair: node, triangle, barycentric weights on it, unit normal (triangle point to node), and the
-/// separation speed wanted.
+/// One close pair, a node and a triangle or two edges: the pair's four nodes with their weights, the first
+/// `split` on the first feature (the node, or the first edge) and the rest on the second (the pair's
+/// relative velocity is the first feature's point's minus the second's), the unit normal from the second
+/// feature's point to the first's, and the separation speed wanted.
 struct Repulsion {
-    node: u32,
-    tri: u32,
-    w: [f64; 3],
+    nodes: [u32; 4],
+    w: [f64; 4],
+    split: usize,
     n: Vec3,
     target: f64,
     /// Closer than the thickness (else only approaching).
     close: bool,
 }
 
+impl Repulsion {
+    /// The pair at distance vector `gap` (second point to first) whose nodes move at most `reach` minus the
+    /// thickness towards each other this step, if it is within reach.
+    fn new(nodes: [u32; 4], w: [f64; 4], split: usize, gap: Vec3, reach: f64, thickness: f64, h: f64) -> Option<Self> {
+        let d = gap.length();
+        if d >= reach || d <= 1e-12 {
+            return None;
+        }
+        // Inside the thickness: separate at a tenth of the missing distance per step; outside: approach at
+        // most down to the thickness.
+        let target = if d < thickness { 0.1 * (thickness - d) / h } else { -(d - thickness) / h };
+        Some(Repulsion { nodes, w, split, n: gap / d, target, close: d < thickness })
+    }
+
+    /// The weight of node `k` with the sign of its side: an impulse `imp` on the pair changes the node's
+    /// velocity by `imp * signed(k) / mass`.
+    fn signed(&self, k: usize) -> f64 {
+        if k < self.split {
+            self.w[k]
+        } else {
+            -self.w[k]
+        }
+    }
+
+    /// The sums over each side of the pair, first and second, of `f(node, weight)`.
+    fn sides<T: std::iter::Sum>(&self, f: impl Fn(u32, f64) -> T) -> (T, T) {
+        let side = |r: std::ops::Range<usize>| r.map(|k| f(self.nodes[k], self.w[k])).sum::<T>();
+        (side(0..self.split), side(self.split..4))
+    }
+}
+
 /// Largest motion per step (cm) that the search for approaching pairs covers: faster nodes may still pass
 /// through (the sewing speed clamp keeps them well under it).
 const MAX_LOOKAHEAD_CM: f64 = 1.5;
 
-/// Changes `v` so that node-triangle pairs closer than `thickness` stop approaching and separate gently,
-/// and pairs farther apart approach no closer than `thickness` during the step (the step's motion is
-/// looked ahead, so layers moving faster than the thickness per step do not pass through each other);
-/// `x` are the positions at the start of the step, `h` the time step. Each impulse also slows the pair's
-/// relative sliding by Coulomb friction with coefficient `friction`. Returns the number of close pairs.
-pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f64, h: f64) -> usize {
+/// Changes `v` so that close pairs, node-triangle and, with `edges`, edge-edge (Bridson et al. 2002 use
+/// both: two edges can pass through each other with no node near a triangle), stop approaching and separate gently when
+/// closer than `thickness`, and pairs farther apart approach no closer than `thickness` during the step
+/// (the step's motion is looked ahead, so layers moving faster than the thickness per step do not pass
+/// through each other); `x` are the positions at the start of the step, `h` the time step. Each impulse
+/// also slows the pair's relative sliding by Coulomb friction with coefficient `friction`. Returns the
+/// number of close pairs.
+pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f64, edges: bool, h: f64) -> usize {
     if thickness <= 0.0 || m.tris.is_empty() {
         return 0;
     }
-    // Each node's motion this step (capped) and the boxes swept by triangles and nodes: the broad phase.
+    // Each node's motion this step (capped) and the boxes swept by triangles, edges and nodes: the broad
+    // phase.
     let step: Vec<Vec3> = v.iter().map(|v| (*v * h).clamp_length_max(MAX_LOOKAHEAD_CM)).collect();
     let motion: Vec<f64> = step.iter().map(|d| d.length()).collect();
-    let boxes: Vec<Aabb> = m
-        .tris
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|k| k as usize);
-            Aabb::from_triangle(x[a], x[b], x[c])
-                .union(&Aabb::from_triangle(x[a] + step[a], x[b] + step[b], x[c] + step[c]))
-                .inflated(thickness)
-        })
-        .collect();
-    // Cells about the size of a triangle (the mean length of each triangle's first edge).
+    let swept = |nodes: &[u32]| {
+        nodes
+            .iter()
+            .map(|&k| Aabb::from_point(x[k as usize]).union(&Aabb::from_point(x[k as usize] + step[k as usize])))
+            .fold(Aabb::from_point(x[nodes[0] as usize]), |a, b| a.union(&b))
+    };
+    let tri_boxes: Vec<Aabb> = m.tris.iter().map(|t| swept(t).inflated(thickness)).collect();
+    // Two edge boxes overlap when the edges may come within the thickness.
+    let edge_boxes: Vec<Aabb> =
+        if edges { m.edges.iter().map(|e| swept(e).inflated(0.5 * thickness)).collect() } else { Vec::new() };
+    // Cells twice the size of a triangle (the mean length of each triangle's first edge): a box then
+    // touches a few cells and a cell holds a few dozen boxes, the fastest balance on draped garments.
     let mean_edge =
         m.tris.iter().map(|t| (x[t[0] as usize] - x[t[1] as usize]).length()).sum::<f64>() / m.tris.len() as f64;
-    let Ok(hash) = SpatialHash::from_aabbs(mean_edge.max(thickness), &boxes) else { return 0 };
-    let found: Vec<Vec<Repulsion>> = (0..m.n as u32)
-        .into_par_iter()
-        .map_init(Vec::new, |cand, i| {
-            let p = x[i as usize];
-            let swept = Aabb::from_point(p).union(&Aabb::from_point(p + step[i as usize]));
-            hash.query(&swept, cand);
-            let mut out = Vec::new();
-            let mi = motion[i as usize];
-            for &t in cand.iter() {
+    let cell = 2.0 * mean_edge.max(thickness);
+    let (Ok(tri_hash), Ok(edge_hash)) =
+        (SpatialHash::from_aabbs(cell, &tri_boxes), SpatialHash::from_aabbs(cell, &edge_boxes))
+    else {
+        return 0;
+    };
+    let fastest = |nodes: &[u32]| nodes.iter().map(|&k| motion[k as usize]).fold(0.0, f64::max);
+    // Triangles touching a node or its neighbours are its own surface, folded or not; those at its sewing
+    // partner are the seam closing. The same goes for edges near an edge's nodes.
+    let excluded = |i: u32, k: u32| m.self_exclude[i as usize].binary_search(&k).is_ok();
+    let node_pairs = (0..m.n as u32).into_par_iter().map_init(Vec::new, |cand, i| {
+        let p = x[i as usize];
+        tri_hash.query(&swept(&[i]), cand);
+        let mi = motion[i as usize];
+        cand.iter()
+            .filter_map(|&t| {
                 let tri = m.tris[t as usize];
-                // Triangles touching the node or its neighbours are its own surface, folded or not; those at
-                // its sewing partner are the seam closing.
-                let ring = &m.self_exclude[i as usize];
-                if tri.iter().any(|k| ring.binary_search(k).is_ok()) {
-                    continue;
+                if tri.iter().any(|&k| excluded(i, k)) {
+                    return None;
                 }
                 let [a, b, c] = tri.map(|k| x[k as usize]);
                 let q = closest_point_on_triangle(p, a, b, c);
-                let d = (p - q.point).length();
-                let reach = thickness + mi + tri.iter().map(|&k| motion[k as usize]).fold(0.0, f64::max);
-                if d >= reach || d <= 1e-12 {
-                    continue;
-                }
-                let n = (p - q.point) / d;
-                // Inside the thickness: separate at a tenth of the missing distance per step; outside: approach
-                // at most down to the thickness.
-                let target = if d < thickness { 0.1 * (thickness - d) / h } else { -(d - thickness) / h };
-                out.push(Repulsion { node: i, tri: t, w: q.barycentric, n, target, close: d < thickness });
-            }
-            out
-        })
-        .collect();
-    let pairs: Vec<Repulsion> = found.into_iter().flatten().collect();
+                let w = q.barycentric;
+                let reach = thickness + mi + fastest(&tri);
+                Repulsion::new(
+                    [i, tri[0], tri[1], tri[2]],
+                    [1.0, w[0], w[1], w[2]],
+                    1,
+                    p - q.point,
+                    reach,
+                    thickness,
+                    h,
+                )
+            })
+            .collect::<Vec<_>>()
+    });
+    let edge_pairs = edge_hash.overlapping_pairs().into_par_iter().filter_map(|[e, f]| {
+        let ([a, b], [c, d]) = (m.edges[e as usize], m.edges[f as usize]);
+        if [c, d].iter().any(|&k| excluded(a, k) || excluded(b, k)) {
+            return None;
+        }
+        let q = closest_points_on_segments(x[a as usize], x[b as usize], x[c as usize], x[d as usize]);
+        let reach = thickness + fastest(&[a, b]) + fastest(&[c, d]);
+        let w = [1.0 - q.s, q.s, 1.0 - q.t, q.t];
+        Repulsion::new([a, b, c, d], w, 2, q.on_first - q.on_second, reach, thickness, h)
+    });
+    let node_pairs: Vec<Vec<Repulsion>> = node_pairs.collect();
+    let edge_pairs: Vec<Repulsion> = edge_pairs.collect();
+    let pairs: Vec<Repulsion> = node_pairs.into_iter().flatten().chain(edge_pairs).collect();
     let inv_m = |k: u32| 1.0 / m.mass[k as usize];
     // Gauss-Seidel over the pairs in their (deterministic) order: each impulse resolves its pair given the
     // velocities so far, so a node between several layers is not flung, and every impulse is equal and
-    // opposite, so the cloth's momentum is kept.
+    // opposite (the weights of each side sum to one), so the cloth's momentum is kept.
     for _ in 0..SWEEPS {
         let mut active = false;
         for r in &pairs {
-            let tri = m.tris[r.tri as usize];
-            let vq = v[tri[0] as usize] * r.w[0] + v[tri[1] as usize] * r.w[1] + v[tri[2] as usize] * r.w[2];
-            let vn = (v[r.node as usize] - vq).dot(r.n);
+            let (va, vb) = r.sides(|k, w| v[k as usize] * w);
+            let vrel: Vec3 = va - vb;
+            let vn = vrel.dot(r.n);
             if vn >= r.target {
                 continue;
             }
             active = true;
-            let denom = inv_m(r.node) + (0..3).map(|k| r.w[k] * r.w[k] * inv_m(tri[k])).sum::<f64>();
+            let (da, db): (f64, f64) = r.sides(|k, w| w * w * inv_m(k));
+            let denom = da + db;
             let j = (r.target - vn) / denom;
             // Friction (Bridson et al. 2002): the relative tangential velocity drops by at most mu times the
             // normal velocity change, never reversing.
-            let vrel = v[r.node as usize] - vq;
-            let vt = vrel - r.n * vrel.dot(r.n);
+            let vt = vrel - r.n * vn;
             let st = vt.length();
             let drag = if st > 1e-12 { vt * ((friction * (r.target - vn)).min(st) / denom / st) } else { Vec3::ZERO };
             let imp = r.n * j - drag;
-            v[r.node as usize] += imp * inv_m(r.node);
-            for k in 0..3 {
-                v[tri[k] as usize] -= imp * (r.w[k] * inv_m(tri[k]));
+            for k in 0..4 {
+                v[r.nodes[k] as usize] += imp * (r.signed(k) * inv_m(r.nodes[k]));
             }
         }
         if !active {
@@ -155,11 +206,65 @@ mod tests {
         (m, x, v)
     }
 
+    /// Two vertical 4 cm squares crossed like a `+` seen from above, one `gap` above the other: the lower
+    /// one's top edge runs along z, the upper one's bottom edge along x, and their nodes sit half a centimetre
+    /// off the crossing, so only the edges come close.
+    fn crossed_sheets(gap: f64) -> (Model, Vec<Vec3>) {
+        let text = format!(
+            r#"{{"pattern": {{"panels": {{
+                "low": {{"vertices": [[0, 0], [4, 0], [4, 4], [0, 4]],
+                    "edges": [{{"endpoints": [0, 1]}}, {{"endpoints": [1, 2]}}, {{"endpoints": [2, 3]}}, {{"endpoints": [3, 0]}}],
+                    "translation": [0, 0, 1.5], "rotation": [0, 90, 0]}},
+                "up": {{"vertices": [[0, 0], [4, 0], [4, 4], [0, 4]],
+                    "edges": [{{"endpoints": [0, 1]}}, {{"endpoints": [1, 2]}}, {{"endpoints": [2, 3]}}, {{"endpoints": [3, 0]}}],
+                    "translation": [-1.5, {}, 0], "rotation": [0, 0, 0]}}}},
+                "stitches": []}},
+            "properties": {{"units_in_meter": 100, "normalized_edge_loops": true}}}}"#,
+            4.0 + gap
+        );
+        let (spec, _) = gf_pattern::load_spec_str(&text).unwrap();
+        let g = assemble(&spec, &AssemblyOptions { resolution_cm: 1.0, ..Default::default() }).unwrap();
+        let m = Model::new(&g, &WeldMap::identity(g.uv.len()), Vec::new(), 1e-4).unwrap();
+        (m, g.positions.clone())
+    }
+
+    #[test]
+    fn crossing_edges_repel_each_other_with_no_node_near_a_triangle() {
+        let (h, thickness, gap) = (1.0 / 30.0, 0.25, 0.1);
+        let (m, x) = crossed_sheets(gap);
+        let (low, up): (Vec<usize>, Vec<usize>) = (0..m.n).partition(|&i| x[i].y < 4.0 + 0.5 * gap);
+        assert!(low.iter().all(|&i| x[i].x.abs() < 1e-9) && up.iter().all(|&i| x[i].z.abs() < 1e-9), "layout");
+        // No node of one sheet is within the thickness of the other sheet's plane strip.
+        let nearest = |from: &[usize], to: &[usize]| {
+            from.iter()
+                .flat_map(|&i| to.iter().map(move |&j| (i, j)))
+                .map(|(i, j)| (x[i] - x[j]).length())
+                .fold(f64::MAX, f64::min)
+        };
+        assert!(nearest(&up, &low) > 0.5, "a node sits at the crossing");
+        let mut v = vec![Vec3::ZERO; m.n];
+        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, false, h), 0, "nodes and triangles alone find them");
+        assert!(repel(&m, &x, &mut v, thickness, 0.0, true, h) > 0, "the crossing edges are not found");
+        // The upper edge's nodes next to the crossing are pushed up, the lower edge's down.
+        let moved: Vec<usize> = (0..m.n).filter(|&i| v[i] != Vec3::ZERO).collect();
+        assert_eq!(moved.len(), 4, "{moved:?}");
+        for &i in &moved {
+            assert!((x[i].y - (4.0 + gap)).abs() < 1e-9 || (x[i].y - 4.0).abs() < 1e-9);
+            assert_eq!(v[i].y > 0.0, x[i].y > 4.0, "node {i} at {:?} moves {:?}", x[i], v[i]);
+        }
+        let momentum: Vec3 = (0..m.n).map(|i| v[i] * m.mass[i]).sum();
+        assert!(momentum.length() < 1e-15, "momentum {momentum:?}");
+        // Separating at a tenth of the missing distance per step.
+        // (the pair's relative velocity: half of each upper node's, minus half of each lower node's).
+        let sep: f64 = moved.iter().map(|&i| if x[i].y > 4.0 { 0.5 * v[i].y } else { -0.5 * v[i].y }).sum();
+        assert!((sep - 0.1 * (thickness - gap) / h).abs() < 1e-9, "separation speed {sep}");
+    }
+
     #[test]
     fn approaching_layers_stop_and_separate() {
         let (h, thickness) = (1.0 / 30.0, 0.25);
         let (m, x, mut v) = two_sheets(0.1, 30.0);
-        assert!(repel(&m, &x, &mut v, thickness, 0.0, h) > 0);
+        assert!(repel(&m, &x, &mut v, thickness, 0.0, true, h) > 0);
         for (p, v) in x.iter().zip(&v) {
             if p.y > 0.05 {
                 // The upper layer no longer moves down through the lower one ...
@@ -182,7 +287,7 @@ mod tests {
         // 0.5 cm apart at 30 cm/s: 1 cm in a step, through the lower layer without the look-ahead.
         let (h, thickness) = (1.0 / 30.0, 0.25);
         let (m, x, mut v) = two_sheets(0.5, 30.0);
-        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, h), 0, "no pair is closer than the thickness yet");
+        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, true, h), 0, "no pair is closer than the thickness yet");
         let gap_after = |x: &[Vec3], v: &[Vec3]| {
             let (up, low): (Vec<_>, Vec<_>) = x.iter().zip(v).partition(|(p, _)| p.y > 0.25);
             let lowest_up = up.iter().map(|(p, v)| p.y + v.y * h).fold(f64::INFINITY, f64::min);
@@ -202,12 +307,12 @@ mod tests {
         // 0.5 cm apart at 3 cm/s: 0.1 cm in a step, still outside the thickness.
         let (m, x, mut v) = two_sheets(0.5, 3.0);
         let before = v.clone();
-        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, h), 0);
+        assert_eq!(repel(&m, &x, &mut v, thickness, 0.0, true, h), 0);
         assert_eq!(v, before);
         // Close but already separating fast enough: pairs are found, velocities kept.
         let (m, x, mut v) = two_sheets(0.1, -30.0);
         let before = v.clone();
-        assert!(repel(&m, &x, &mut v, thickness, 0.0, h) > 0);
+        assert!(repel(&m, &x, &mut v, thickness, 0.0, true, h) > 0);
         assert_eq!(v, before);
     }
 
@@ -225,9 +330,9 @@ mod tests {
             s.iter().sum::<f64>() / s.len() as f64
         };
         let mut free = v0.clone();
-        repel(&m, &x, &mut free, thickness, 0.0, h);
+        repel(&m, &x, &mut free, thickness, 0.0, true, h);
         let mut v = v0.clone();
-        assert!(repel(&m, &x, &mut v, thickness, 0.5, h) > 0);
+        assert!(repel(&m, &x, &mut v, thickness, 0.5, true, h) > 0);
         let (up, low) = (mean_x(&v, true), mean_x(&v, false));
         let (up_free, low_free) = (mean_x(&free, true), mean_x(&free, false));
         assert!(
@@ -242,6 +347,6 @@ mod tests {
     #[test]
     fn a_flat_sheet_does_not_repel_itself() {
         let (m, x, mut v) = two_sheets(10.0, 5.0);
-        assert_eq!(repel(&m, &x, &mut v, 0.25, 0.0, 1.0 / 30.0), 0);
+        assert_eq!(repel(&m, &x, &mut v, 0.25, 0.0, true, 1.0 / 30.0), 0);
     }
 }

@@ -29,6 +29,8 @@ pub struct StepParams {
     pub thickness: f64,
     /// Cloth self-collision thickness (cm); 0 turns it off.
     pub self_thickness: f64,
+    /// Self-collision between edges as well as between nodes and triangles.
+    pub self_edges: bool,
     pub max_speed: f64,
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
@@ -429,7 +431,8 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         }
         state.v[i] = v;
     }
-    let self_contacts = crate::self_collision::repel(m, &state.x, &mut state.v, p.self_thickness, mat.self_friction, h);
+    let self_contacts =
+        crate::self_collision::repel(m, &state.x, &mut state.v, p.self_thickness, mat.self_friction, p.self_edges, h);
     let mut kinetic = 0.0;
     for i in 0..n {
         let v = state.v[i];
