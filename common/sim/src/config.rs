@@ -206,9 +206,10 @@ pub struct SimConfig {
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
-    /// Self-collision also repels edges from edges, not only nodes from triangles (off: on GarmentCode's 30
-    /// designs it cut one spike fold's self-intersections from 502 to 318, but its impulses also kept other
-    /// tangles and a cuff's corner from settling; see README).
+    /// While draping, self-collision also repels edges from edges, not only nodes from triangles (never
+    /// while sewing: panels pulled together cross each other there, and edge repulsion held those crossings).
+    /// Off: on GarmentCode's 30 designs it brought a folded spike of a circle skirt from 502 self-hits to 54
+    /// (the limit is 300), but a collared top that ends near the limit went from under it to 306.
     pub self_collision_edges: bool,
     /// The body stands on a floor (the plane through its lowest point; friction as on the body): long hems
     /// and trouser legs rest on it instead of hanging through it.

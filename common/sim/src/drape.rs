@@ -140,6 +140,9 @@ pub fn drape_observed(
     p.ssor_omega = 0.0;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
+    // Panels pulled together cross each other while sewing; edge repulsion would hold them crossed (see
+    // `SimConfig::self_collision_edges`).
+    p.self_edges = false;
     p.hold = cfg.sewing_hold(&sew.mass, &state);
     // The attachments hold from the first sewing step (a garment must not slide down the body while its
     // seams close), and for `attachment_s` of draping.
