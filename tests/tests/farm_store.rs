@@ -269,6 +269,27 @@ fn restart_keeps_results_and_refreshes_leases(engine: Engine) {
     farm.close();
 }
 
+fn a_dataset_folder_removed_under_its_database_is_refused(engine: Engine) {
+    let dir = tempfile::tempdir().unwrap();
+    let c = config(60.0, 3, 0.01);
+    let ds = dir.path().join("ds");
+    // Nothing done yet: the folder is made again.
+    open(&engine, dir.path(), Some(c.clone())).close();
+    std::fs::remove_dir_all(&ds).unwrap();
+    let farm = open(&engine, dir.path(), Some(c.clone()));
+    assert!(ds.is_dir());
+    sample_all(&farm);
+    farm.close();
+    // Tasks done: the run is not reported complete with its outputs gone, and no folder is made.
+    std::fs::remove_dir_all(&ds).unwrap();
+    let refused = Farm::open(engine.open(), FarmPaths::new(&ds, Some(&dir.path().join("db"))), Some(c.clone()));
+    let message = refused.unwrap_err().to_string();
+    assert!(message.contains("the dataset folder is gone") && message.contains("tasks done"), "{message}");
+    assert!(!ds.exists());
+    std::fs::create_dir(&ds).unwrap();
+    open(&engine, dir.path(), Some(c)).close();
+}
+
 fn kv_scan_visits_in_key_order_and_stops_at_the_first_error(engine: Engine) {
     let s = engine.open();
     s.commit(&[
@@ -453,6 +474,12 @@ macro_rules! conformance {
             fn backoff_delays_a_retry() {
                 let (_d, e) = engine();
                 super::backoff_delays_a_retry(e);
+            }
+
+            #[test]
+            fn a_dataset_folder_removed_under_its_database_is_refused() {
+                let (_d, e) = engine();
+                super::a_dataset_folder_removed_under_its_database_is_refused(e);
             }
 
             #[test]

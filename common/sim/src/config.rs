@@ -206,10 +206,11 @@ pub struct SimConfig {
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
-    /// While draping, self-collision also repels edges from edges, not only nodes from triangles (never
-    /// while sewing: panels pulled together cross each other there, and edge repulsion held those crossings).
-    /// Off: on GarmentCode's 30 designs it brought a folded spike of a circle skirt from 502 self-hits to 54
-    /// (the limit is 300), but a collared top that ends near the limit went from under it to 306.
+    /// While draping, self-collision also repels edges from edges, not only nodes from triangles (Bridson et
+    /// al. 2002 use both; never while sewing: panels pulled together cross each other there, and edge
+    /// repulsion held those crossings). Edges two steps apart along the mesh are left alone: on both sides of
+    /// a seam folded flat they lie within the thickness of each other. On GarmentCode's 30 designs it takes
+    /// the cut lips of a circle skirt from crossing each other (502 self-hits, limit 300) to lying apart.
     pub self_collision_edges: bool,
     /// The body stands on a floor (the plane through its lowest point; friction as on the body): long hems
     /// and trouser legs rest on it instead of hanging through it.
@@ -302,7 +303,7 @@ impl Default for SimConfig {
             max_speed: 300.0,
             thickness_cm: 0.3,
             self_thickness_cm: 0.25,
-            self_collision_edges: false,
+            self_collision_edges: true,
             floor: true,
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,

@@ -139,7 +139,13 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f6
         let q = closest_points_on_segments(x[a as usize], x[b as usize], x[c as usize], x[d as usize]);
         let reach = thickness + fastest(&[a, b]) + fastest(&[c, d]);
         let w = [1.0 - q.s, q.s, 1.0 - q.t, q.t];
-        Repulsion::new([a, b, c, d], w, 2, q.on_first - q.on_second, reach, thickness, h)
+        let r = Repulsion::new([a, b, c, d], w, 2, q.on_first - q.on_second, reach, thickness, h)?;
+        // Edges two steps apart along the mesh are its own surface too: on both sides of a seam folded flat
+        // (the inner leg seam of trousers between the thighs), the edges along the seam lie within the
+        // thickness of each other, and pushing them apart stretched the short edges at the seam's end
+        // fivefold. (A node and a triangle two steps apart are still kept apart.)
+        let near = |i: u32| m.self_exclude[i as usize].iter().any(|&k| excluded(k, c) || excluded(k, d));
+        (!near(a) && !near(b)).then_some(r)
     });
     let node_pairs: Vec<Vec<Repulsion>> = node_pairs.collect();
     let edge_pairs: Vec<Repulsion> = edge_pairs.collect();
@@ -258,6 +264,51 @@ mod tests {
         // (the pair's relative velocity: half of each upper node's, minus half of each lower node's).
         let sep: f64 = moved.iter().map(|&i| if x[i].y > 4.0 { 0.5 * v[i].y } else { -0.5 * v[i].y }).sum();
         assert!((sep - 0.1 * (thickness - gap) / h).abs() < 1e-9, "separation speed {sep}");
+    }
+
+    /// Two 4 cm squares sewn along a side (welded), the second folded over the first to `angle` degrees
+    /// between them, like a book nearly closed.
+    fn folded_seam(angle: f64) -> (Model, Vec<Vec3>) {
+        let text = r#"{"pattern": {"panels": {
+            "a": {"vertices": [[-4, 0], [0, 0], [0, 4], [-4, 4]],
+                "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                "translation": [0, 0, 0], "rotation": [0, 0, 0]},
+            "b": {"vertices": [[0, 0], [4, 0], [4, 4], [0, 4]],
+                "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                "translation": [0, 0, 0], "rotation": [0, 0, 0]}},
+            "stitches": [[{"panel": "a", "edge": 1}, {"panel": "b", "edge": 3}]]},
+            "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
+        let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
+        let g = assemble(&spec, &AssemblyOptions { resolution_cm: 1.0, ..Default::default() }).unwrap();
+        let weld = WeldMap::from_seams(&g);
+        let placed = weld.node_positions(&g.positions);
+        for (v, &node) in weld.node_of_vertex.iter().enumerate() {
+            assert!((g.positions[v] - placed[node as usize]).length() < 1e-9, "the seam pairs meet");
+        }
+        let m = Model::new(&g, &weld, Vec::new(), 1e-4).unwrap();
+        let (c, s) = (angle.to_radians().cos(), angle.to_radians().sin());
+        let x = placed.iter().map(|p| if p.x > 0.0 { Vec3::new(-p.x * c, p.y, p.x * s) } else { *p }).collect();
+        (m, x)
+    }
+
+    #[test]
+    fn edges_two_steps_apart_along_a_folded_seam_are_left_alone() {
+        let (h, thickness) = (1.0 / 30.0, 0.25);
+        // At 12 degrees the two sides are within the thickness up to 1.2 cm from the seam: the edges of the
+        // first row of nodes on each side, two steps apart through the seam.
+        let (m, x) = folded_seam(12.0);
+        let (mut by_nodes, mut by_edges) = (vec![Vec3::ZERO; m.n], vec![Vec3::ZERO; m.n]);
+        let close = repel(&m, &x, &mut by_nodes, thickness, 0.0, false, h);
+        assert!(close > 0, "nodes and triangles of the two sides are apart");
+        assert_eq!(repel(&m, &x, &mut by_edges, thickness, 0.0, true, h), close, "edges along the seam repel");
+        assert_eq!(by_edges, by_nodes);
+        // Farther from the seam, edges are repelled again: the same fold, the second square 2 cm off the seam.
+        let (m, mut x) = folded_seam(2.0);
+        let shifted: Vec<usize> = (0..m.n).filter(|&i| x[i].z > 1e-12).collect();
+        shifted.iter().for_each(|&i| x[i].x -= 2.0);
+        let (mut by_nodes, mut by_edges) = (vec![Vec3::ZERO; m.n], vec![Vec3::ZERO; m.n]);
+        let close = repel(&m, &x, &mut by_nodes, thickness, 0.0, false, h);
+        assert!(repel(&m, &x, &mut by_edges, thickness, 0.0, true, h) > close, "layers' edges are not repelled");
     }
 
     #[test]

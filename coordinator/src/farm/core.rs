@@ -59,7 +59,11 @@ impl Farm {
     /// the one the run was created with.
     pub fn open(store: SharedStore, paths: FarmPaths, config: Option<RunConfig>) -> Result<Arc<Farm>, FarmError> {
         let other = |e: super::store::StoreError| FarmError::other(format!("{}: {e}", paths.db.display()));
-        let meta = match store.get(META_KEY).map_err(other)? {
+        let stored = store.get(META_KEY).map_err(other)?;
+        // The outputs live in the dataset folder: a folder removed under its database must not be reported
+        // complete with nothing in it (checked once the tasks are read, below).
+        let folder_gone = stored.is_some() && !paths.dataset.is_dir();
+        let meta = match stored {
             Some(bytes) => {
                 let meta: RunMeta = serde_json::from_slice(&bytes)
                     .map_err(|e| FarmError::other(format!("{}: bad meta record: {e}", paths.db.display())))?;
@@ -94,13 +98,25 @@ impl Farm {
                 Self::create(&store, &paths, config)?
             }
         };
-        let plan = Plan::new(meta)?;
-        plan.write_fixed_files(&paths)?;
-        let swept = artifacts::sweep_temp_files(&paths.dataset);
+        let farm = Self::open_plan(store, paths, Plan::new(meta)?)?;
+        let done = {
+            let state = farm.lock();
+            state.tasks.len() - state.remaining
+        };
+        if folder_gone && done > 0 {
+            return Err(FarmError::input(format!(
+                "{}: the dataset folder is gone, but its database {} records {done} tasks done there; restore \
+                 the folder to resume, or remove the database to start the run over",
+                farm.paths.dataset.display(),
+                farm.paths.db.display()
+            )));
+        }
+        farm.plan.write_fixed_files(&farm.paths)?;
+        let swept = artifacts::sweep_temp_files(&farm.paths.dataset);
         if swept > 0 {
             info!(files = swept, "removed temporary files of an interrupted coordinator");
         }
-        Self::open_plan(store, paths, plan)
+        Ok(farm)
     }
 
     /// Open a stored run to look at it (status, checks): nothing is written to the dataset or the store.
