@@ -103,7 +103,7 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f6
     };
     let fastest = |nodes: &[u32]| nodes.iter().map(|&k| motion[k as usize]).fold(0.0, f64::max);
     // Triangles touching a node or its neighbours are its own surface, folded or not; those at its sewing
-    // partner are the seam closing. The same goes for edges near an edge's nodes.
+    // partner are the seam closing. Edges go further (two steps, below), after this cheap first test.
     let excluded = |i: u32, k: u32| m.self_exclude[i as usize].binary_search(&k).is_ok();
     let node_pairs = (0..m.n as u32).into_par_iter().map_init(Vec::new, |cand, i| {
         let p = x[i as usize];
@@ -140,7 +140,7 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f6
         let reach = thickness + fastest(&[a, b]) + fastest(&[c, d]);
         let w = [1.0 - q.s, q.s, 1.0 - q.t, q.t];
         let r = Repulsion::new([a, b, c, d], w, 2, q.on_first - q.on_second, reach, thickness, h)?;
-        // Edges two steps apart along the mesh are its own surface too: on both sides of a seam folded flat
+        // Only for pairs within reach (few): edges two steps apart along the mesh are its own surface too: on both sides of a seam folded flat
         // (the inner leg seam of trousers between the thighs), the edges along the seam lie within the
         // thickness of each other, and pushing them apart stretched the short edges at the seam's end
         // fivefold. (A node and a triangle two steps apart are still kept apart.)
