@@ -316,3 +316,74 @@ fn an_attachment_catches_its_labelled_edge_at_its_level_and_lets_it_go_after_its
         assert!(top_y(&s).1 < 80.0, "{attached:?}: released, it falls on: {:?}", top_y(&s));
     }
 }
+
+/// A vertical cylinder of infinite height around the Y axis.
+struct Cylinder {
+    radius: f64,
+}
+
+impl Collider for Cylinder {
+    fn proximity(&self, p: Vec3, max_distance: f64) -> Option<crate::collider::Proximity> {
+        let r = Vec3::new(p.x, 0.0, p.z);
+        let len = r.length();
+        let d = len - self.radius;
+        (d < max_distance).then(|| crate::collider::Proximity { distance: d, normal: r / len })
+    }
+}
+
+/// How far (cm) a tube of stretch knit, 40 cm round at rest, wrapped on a vertical cylinder of circumference
+/// `girth` cm just outside its contact thickness and let go under gravity, slides down in two seconds.
+fn tube_slide_on_a_cylinder(girth: f64) -> f64 {
+    let text = r#"{"pattern": {"panels": {
+        "front": {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
+                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                  "translation": [0, 0, 3], "rotation": [0, 0, 0]},
+        "back":  {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
+                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+                  "translation": [0, 0, -3], "rotation": [0, 180, 0]}},
+        "stitches": [[{"panel": "front", "edge": 1}, {"panel": "back", "edge": 3}],
+                     [{"panel": "front", "edge": 3}, {"panel": "back", "edge": 1}]]},
+        "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
+    let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
+    let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+    let mut cfg = SimConfig::default();
+    cfg.material = crate::fabric::preset("stretch_knit").unwrap().apply(&cfg.material);
+    let cylinder = Cylinder { radius: girth / std::f64::consts::TAU };
+    // Each half of the tube onto half of the circle, the seams at x = +-r; the nodes at 0.9 thickness out.
+    let r = cylinder.radius + 0.9 * cfg.thickness_cm;
+    let wrapped: Vec<Vec3> = g
+        .positions
+        .iter()
+        .map(|p| {
+            let side = if p.z > 0.0 { 1.0 } else { -1.0 };
+            let angle = side * (0.5 - p.x / 20.0) * std::f64::consts::PI;
+            Vec3::new(r * angle.cos(), p.y, r * angle.sin())
+        })
+        .collect();
+    let weld = WeldMap::from_seams(&g);
+    let m = Model::new(&g, &weld, Vec::new(), cfg.material.density).unwrap();
+    let x = weld.node_positions(&wrapped);
+    let mean_y = |x: &[Vec3]| x.iter().map(|p| p.y).sum::<f64>() / x.len() as f64;
+    let start = mean_y(&x);
+    let mut s = State { x, v: vec![Vec3::ZERO; m.n] };
+    let mut ws = Workspace::new(&m);
+    let p = crate::drape::params(&cfg, cfg.gravity);
+    for _ in 0..60 {
+        step(&m, &mut s, &cylinder, &p, &mut ws);
+    }
+    start - mean_y(&s.x)
+}
+
+#[test]
+fn a_stretched_band_holds_on_a_cylinder_by_friction_and_a_loose_one_slides() {
+    // Stretched 5 % (6 N/m in the band of 120 N/m): the body's push against that tension, about 38 N around
+    // the cylinder, holds 0.17 N of cloth a hundred times over at a friction of 0.5. A kinetic friction that
+    // counted only what gravity and one Jacobi step press on missed the tension and let a knit skirt on a man's
+    // hips (no shelf below the waist) slide to the floor.
+    let held = tube_slide_on_a_cylinder(42.0);
+    assert!(held < 0.3, "the stretched tube slid {held} cm");
+    // Loose (the cylinder a quarter under the tube), nothing presses it on: it falls (400 cm in 2 s, the air
+    // damping's terminal speed).
+    let loose = tube_slide_on_a_cylinder(30.0);
+    assert!(loose > 100.0, "the loose tube fell only {loose} cm");
+}

@@ -372,9 +372,11 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
     // system solved again from where it was. Left free, they ended inside the body and were projected out
     // through the cloth over them (see `SimConfig::second_contact_solve_while_sewing` for when it is on).
+    // Nodes let go this step are among them: let go, the solve may still carry one in (its neighbours held
+    // by friction, the tension pulled a node on the underside of a ball into it).
     let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
         .into_par_iter()
-        .filter(|&i| p.second_contact_solve && contacts[i].is_none() && contact_state[i] != ContactState::Released)
+        .filter(|&i| p.second_contact_solve && contacts[i].is_none())
         .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]]).map(|c| (i, c)))
         .collect();
     if !more.is_empty() {
@@ -411,13 +413,17 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
                 }
             } else {
                 // Kinetic friction at the velocity level (Bridson et al. 2002): the tangential velocity drops
-                // by at most mu times the normal velocity change the body supplied against the approach and
-                // gravity. A node that comes (nearly) to rest sticks from the next step.
+                // by at most mu times the normal velocity change the body supplied: its impulse over the
+                // node's mass, the cloth's tension pressing the node on included, or the predicted approach
+                // if that is larger. Counting only the approach and gravity, a stretched knit waistband on a
+                // man's hips (no shelf below the waist) slid to the floor. A node that comes (nearly) to rest
+                // sticks from the next step.
                 let vn = nrm * v.dot(nrm);
                 let vt = v - vn;
                 let st = vt.length();
                 if st > 0.0 {
-                    let keep = (1.0 - mat.friction * budget.max(0.0) / st).max(0.0);
+                    let pressed = budget.max(lambda / m.mass[i]);
+                    let keep = (1.0 - mat.friction * pressed.max(0.0) / st).max(0.0);
                     v = vn + vt * keep;
                 }
                 if p.static_friction && mat.friction > 0.0 && (v - vn).length() < p.stick_speed {
