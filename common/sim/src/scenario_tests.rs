@@ -86,9 +86,9 @@ fn a_square_cloth_settles_on_a_sphere_without_penetrating() {
     assert!(lowest < 0.0, "lowest point {lowest}");
 }
 
-#[test]
-fn stitched_pairs_close_and_weld() {
-    // Two vertical panels 6 cm apart, facing each other, stitched along their two vertical edges (a tube).
+/// Two vertical panels 20 cm square, 6 cm apart and facing each other, stitched along their two vertical
+/// edges (a tube of 40 cm round), meshed at 2 cm.
+fn tube() -> Garment {
     let text = r#"{"pattern": {"panels": {
         "front": {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
                   "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
@@ -101,6 +101,12 @@ fn stitched_pairs_close_and_weld() {
         "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
     let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
     let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+    g
+}
+
+#[test]
+fn stitched_pairs_close_and_weld() {
+    let g = tube();
     let cfg = SimConfig { gravity: 0.0, max_steps: 5, min_steps: 0, ..SimConfig::default() };
     let d = drape(&g, &NoCollider, &cfg).unwrap();
     assert!(d.log.seam_max_gap_cm < cfg.sewing_close_cm, "{:?}", d.log);
@@ -334,18 +340,7 @@ impl Collider for Cylinder {
 /// How far (cm) a tube of stretch knit, 40 cm round at rest, wrapped on a vertical cylinder of circumference
 /// `girth` cm just outside its contact thickness and let go under gravity, slides down in two seconds.
 fn tube_slide_on_a_cylinder(girth: f64) -> f64 {
-    let text = r#"{"pattern": {"panels": {
-        "front": {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
-                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
-                  "translation": [0, 0, 3], "rotation": [0, 0, 0]},
-        "back":  {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
-                  "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
-                  "translation": [0, 0, -3], "rotation": [0, 180, 0]}},
-        "stitches": [[{"panel": "front", "edge": 1}, {"panel": "back", "edge": 3}],
-                     [{"panel": "front", "edge": 3}, {"panel": "back", "edge": 1}]]},
-        "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
-    let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
-    let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
+    let g = tube();
     let mut cfg = SimConfig::default();
     cfg.material = crate::fabric::preset("stretch_knit").unwrap().apply(&cfg.material);
     let cylinder = Cylinder { radius: girth / std::f64::consts::TAU };
