@@ -100,8 +100,7 @@ fn tube() -> Garment {
                      [{"panel": "front", "edge": 3}, {"panel": "back", "edge": 1}]]},
         "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
     let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
-    let g = assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap();
-    g
+    assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap()
 }
 
 #[test]
