@@ -24,10 +24,11 @@ fn run_dataset(seed: u64) -> PathBuf {
         "templates": [{"builtin": "skirt_flared", "count": 3}, {"builtin": "skirt_pencil_4", "count": 2}],
         "stages": ["sample", "drape", "scan", "render"],
         // A step budget some garments need more than (they are flagged `static_equilibrium`), so that the
-        // tools have flagged and clean garments to tell apart. At 5 cm these five come to rest after 48-55
-        // draping steps or need 67-68 (block Jacobi or SSOR while draping): 60 sits in the gap. At 49 the
-        // SSOR drapes, needing 50-55, were all flagged.
-        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 60},
+        // tools have flagged and clean garments to tell apart. At 5 cm, with the body's friction counting
+        // the cloth's tension, seed 3's flared skirts come to rest after 66-77 draping steps and its pencil
+        // skirts after 262-327: 120 sits in the gap. Seed 4: one flared skirt rests at 74, the pencil skirts
+        // at 279 and 493, two flared skirts not within 600.
+        "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 120},
         "render": {"size": 48},
     });
     let cfg_file = dir.join("cfg.json");
