@@ -83,7 +83,9 @@ fn reference_templates_drape_on_the_reference_body_without_flags() {
         ("tee_sleeveless", (20.0, 35.0), (-40.0, -10.0)),
         ("tee", (20.0, 35.0), (-40.0, -10.0)),
         ("pants_straight_sides", (-15.0, 0.0), (-80.0, -55.0)),
-        ("skirt_4_panels", (-20.0, 0.0), (-90.0, -55.0)),
+        // Its tight waistband stays about where it was placed (top at y = 1.0 cm), held by the friction of
+        // its tension on the hips; it slid to just below y = 0 when friction counted only gravity.
+        ("skirt_4_panels", (-20.0, 3.0), (-90.0, -55.0)),
     ] {
         let spec = reference().join(format!("templates/{name}.json"));
         let out = dir.path().join(name);
