@@ -174,7 +174,10 @@ pub struct SimConfig {
     /// Factor on the stiffness damping while sewing: panels must deform freely to wrap the body. (Friction
     /// is off while sewing, so panels slide around the body.)
     pub sewing_damping_factor: f64,
-    /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung.
+    /// Velocity clamp while sewing (cm/s): small panels pulled by their seams must not be flung, and cloth
+    /// must not cross itself. At 40 cm/s (1.3 cm a step) cloth gathered by the seams passed through itself:
+    /// a man's short wide trousers and jumpsuits in shirting and silk had 470 to 5,200 self-hits when sewing
+    /// ended; at 20 none (sewing takes about 30 % longer).
     pub sewing_max_speed: f64,
     /// Stiffness (1/s^2) of the hold that keeps the garment at its placed height while sewing (critically
     /// damped; 0 = no hold; see `gf_sim::step::Hold`). Without it, frictionless sewing let the body squeeze
@@ -202,6 +205,12 @@ pub struct SimConfig {
     pub static_steps: usize,
     /// Velocity clamp (cm/s).
     pub max_speed: f64,
+    /// Kinetic friction against the body counts the cloth's tension pressing it on (a tight waistband
+    /// holds by it), except where a triangle is stretched more than this (length over pattern length):
+    /// there a seam was welded across a gap sewing could not close, and the weld's stretch must even out
+    /// along the body. Counted, it held GarmentCode's strapless tops stretched 6-7 times at their side
+    /// seams (welded across 10-12 cm at the armpits); tight knit waists on a man stretch under 1.3.
+    pub tension_friction_max_stretch: f64,
     /// Body collision thickness (cm): nodes are kept at least this far outside.
     pub thickness_cm: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
@@ -290,7 +299,7 @@ impl Default for SimConfig {
             stiffening_steps: 8,
             stiffening_gravity_exponent: 0.5,
             sewing_damping_factor: 0.1,
-            sewing_max_speed: 40.0,
+            sewing_max_speed: 20.0,
             sewing_hold_stiffness: 36.0,
             sewing_cg_max_iterations: 100,
             max_steps: 600,
@@ -298,6 +307,7 @@ impl Default for SimConfig {
             max_wall_seconds: 120.0,
             max_nodes: gf_mesh::DEFAULT_MAX_NODES,
             static_speed: 1.8,
+            tension_friction_max_stretch: 1.5,
             non_static_fraction: 0.05,
             static_steps: 10,
             max_speed: 300.0,
@@ -481,6 +491,7 @@ impl SimConfig {
             ("material.stretch", self.material.stretch),
             ("static_speed", self.static_speed),
             ("max_speed", self.max_speed),
+            ("tension_friction_max_stretch", self.tension_friction_max_stretch),
             ("cg_tolerance", self.cg_tolerance),
             ("max_wall_seconds", self.max_wall_seconds),
             ("sewing_max_pull", self.sewing_max_pull),

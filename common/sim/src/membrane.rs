@@ -27,6 +27,14 @@ impl TriangleRest {
         let (i00, i10, i01, i11) = (inv.col(0).x, inv.col(0).y, inv.col(1).x, inv.col(1).y);
         Some(Self { area: det.abs() / 2.0, dwu: [-(i00 + i10), i00, i10], dwv: [-(i01 + i11), i01, i11] })
     }
+
+    /// The larger stretch (3D length over pattern length) of the pattern's two directions, with the corners
+    /// at `x`: what the membrane's stretch energy measures.
+    pub fn stretch(&self, x: [Vec3; 3]) -> f64 {
+        let wu = x[0] * self.dwu[0] + x[1] * self.dwu[1] + x[2] * self.dwu[2];
+        let wv = x[0] * self.dwv[0] + x[1] * self.dwv[1] + x[2] * self.dwv[2];
+        wu.length().max(wv.length())
+    }
 }
 
 /// Material of the membrane, per unit rest area (force per length; our units kg, cm, s).

@@ -337,10 +337,12 @@ impl Collider for Cylinder {
 }
 
 /// How far (cm) a tube of stretch knit, 40 cm round at rest, wrapped on a vertical cylinder of circumference
-/// `girth` cm just outside its contact thickness and let go under gravity, slides down in two seconds.
-fn tube_slide_on_a_cylinder(girth: f64) -> f64 {
+/// `girth` cm just outside its contact thickness and let go under gravity, slides down in two seconds; its
+/// friction counts the tension up to a stretch of `tension_max_stretch`
+/// (`SimConfig::tension_friction_max_stretch`).
+fn tube_slide_on_a_cylinder(girth: f64, tension_max_stretch: f64) -> f64 {
     let g = tube();
-    let mut cfg = SimConfig::default();
+    let mut cfg = SimConfig { tension_friction_max_stretch: tension_max_stretch, ..SimConfig::default() };
     cfg.material = crate::fabric::preset("stretch_knit").unwrap().apply(&cfg.material);
     let cylinder = Cylinder { radius: girth / std::f64::consts::TAU };
     // Each half of the tube onto half of the circle, the seams at x = +-r; the nodes at 0.9 thickness out.
@@ -374,10 +376,14 @@ fn a_stretched_band_holds_on_a_cylinder_by_friction_and_a_loose_one_slides() {
     // the cylinder, holds 0.17 N of cloth a hundred times over at a friction of 0.5. A kinetic friction that
     // counted only what gravity and one Jacobi step press on missed the tension and let a knit skirt on a man's
     // hips (no shelf below the waist) slide to the floor.
-    let held = tube_slide_on_a_cylinder(42.0);
+    let limit = SimConfig::default().tension_friction_max_stretch;
+    let held = tube_slide_on_a_cylinder(42.0, limit);
     assert!(held < 0.3, "the stretched tube slid {held} cm");
+    // Counted as a weld's stretch (over the limit), the same tension presses nothing on: it slides.
+    let unheld = tube_slide_on_a_cylinder(42.0, 1.02);
+    assert!(unheld > 100.0, "the tube stretched past the limit slid only {unheld} cm");
     // Loose (the cylinder a quarter under the tube), nothing presses it on: it falls (400 cm in 2 s, the air
     // damping's terminal speed).
-    let loose = tube_slide_on_a_cylinder(30.0);
+    let loose = tube_slide_on_a_cylinder(30.0, limit);
     assert!(loose > 100.0, "the loose tube fell only {loose} cm");
 }

@@ -42,6 +42,9 @@ pub struct StepParams {
     pub static_friction: bool,
     /// Tangential speed (cm/s) below which a sliding contact sticks.
     pub stick_speed: f64,
+    /// Kinetic friction counts the cloth's tension pressing a node on (the body's impulse), except at the
+    /// nodes of triangles stretched more than this (see `SimConfig::tension_friction_max_stretch`).
+    pub tension_friction_stretch: f64,
     /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
     pub second_contact_solve: bool,
     /// Hold the garment's height while sewing (see [`Hold`]).
@@ -389,6 +392,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         cg.iterations += first;
     }
     // Friction from the normal impulse of each contact: lambda = n . (A dv - b).
+    let overstretched = overstretched_nodes(m, &state.x, p.tension_friction_stretch);
     let mut adv = vec![Vec3::ZERO; n];
     if n_contacts > 0 {
         ws.a.mul(&m.pattern, &dv, &mut adv);
@@ -422,7 +426,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
                 let vt = v - vn;
                 let st = vt.length();
                 if st > 0.0 {
-                    let pressed = budget.max(lambda / m.mass[i]);
+                    let pressed = if overstretched[i] { budget } else { budget.max(lambda / m.mass[i]) };
                     let keep = (1.0 - mat.friction * pressed.max(0.0) / st).max(0.0);
                     v = vn + vt * keep;
                 }
@@ -453,6 +457,22 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     ws.dv = dv;
     ws.contact = contact_state;
     StepReport { cg, contacts: n_contacts, self_contacts, energy, kinetic }
+}
+
+/// Per node, whether a triangle of it is stretched more than `limit` ([`crate::membrane::TriangleRest::stretch`]). Such
+/// stretch is no fit: it is where a seam was welded across a gap the sewing could not close. The tension
+/// there must even out along the body; counted as pressing the cloth on, its friction held the weld's
+/// stretch in place (GarmentCode's strapless tops, welded across 10-12 cm at the armpits, stayed stretched 6
+/// to 7 times at the seam).
+fn overstretched_nodes(m: &Model, x: &[Vec3], limit: f64) -> Vec<bool> {
+    let mut over = vec![false; m.n];
+    for (t, rest) in m.tris.iter().zip(&m.rest) {
+        let corners = t.map(|i| x[i as usize]);
+        if rest.stretch(corners) > limit {
+            t.iter().for_each(|&i| over[i as usize] = true);
+        }
+    }
+    over
 }
 
 /// Where each sewing spring's pull goes around the body ([`sewing_detour`]; `None` keeps the straight pull).
