@@ -73,7 +73,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         spring_force_cap: cfg.sewing_force_cap,
         static_friction: gravity > 0.0,
         stick_speed: 0.5 * cfg.static_speed,
-        tension_friction_stretch: cfg.tension_friction_max_stretch,
+        tension_friction_max_stretch: cfg.tension_friction_max_stretch,
         second_contact_solve: gravity > 0.0 || cfg.second_contact_solve_while_sewing(),
         hold: None,
         attachments: [None; Attached::ALL.len()],

@@ -31,9 +31,14 @@ impl TriangleRest {
     /// The larger stretch (3D length over pattern length) of the pattern's two directions, with the corners
     /// at `x`: what the membrane's stretch energy measures.
     pub fn stretch(&self, x: [Vec3; 3]) -> f64 {
-        let wu = x[0] * self.dwu[0] + x[1] * self.dwu[1] + x[2] * self.dwu[2];
-        let wv = x[0] * self.dwv[0] + x[1] * self.dwv[1] + x[2] * self.dwv[2];
+        let (wu, wv) = self.deformation(x);
         wu.length().max(wv.length())
+    }
+
+    /// The deformation gradient's columns (w_u, w_v) with the corners at `x`.
+    fn deformation(&self, x: [Vec3; 3]) -> (Vec3, Vec3) {
+        let w = |d: [f64; 3]| x[0] * d[0] + x[1] * d[1] + x[2] * d[2];
+        (w(self.dwu), w(self.dwv))
     }
 }
 
@@ -86,8 +91,7 @@ pub type TriangleEval = ElementEval<3, 9>;
 /// Evaluate at corner positions `x`. With `project`, the Hessian is made positive semi-definite; without, it
 /// is the exact Hessian (used by the finite-difference tests).
 pub fn evaluate(rest: &TriangleRest, m: &MembraneMaterial, x: [Vec3; 3], project: bool) -> TriangleEval {
-    let wu = x[0] * rest.dwu[0] + x[1] * rest.dwu[1] + x[2] * rest.dwu[2];
-    let wv = x[0] * rest.dwv[0] + x[1] * rest.dwv[1] + x[2] * rest.dwv[2];
+    let (wu, wv) = rest.deformation(x);
     let a = rest.area;
     // Energy E = a [ k/2 phi(|wu|) + k/2 phi(|wv|) + ks/2 (wu . wv)^2 ].
     let mut energy = 0.0;

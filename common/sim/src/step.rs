@@ -44,7 +44,7 @@ pub struct StepParams {
     pub stick_speed: f64,
     /// Kinetic friction counts the cloth's tension pressing a node on (the body's impulse), except at the
     /// nodes of triangles stretched more than this (see `SimConfig::tension_friction_max_stretch`).
-    pub tension_friction_stretch: f64,
+    pub tension_friction_max_stretch: f64,
     /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
     pub second_contact_solve: bool,
     /// Hold the garment's height while sewing (see [`Hold`]).
@@ -392,10 +392,11 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         cg.iterations += first;
     }
     // Friction from the normal impulse of each contact: lambda = n . (A dv - b).
-    let overstretched = overstretched_nodes(m, &state.x, p.tension_friction_stretch);
     let mut adv = vec![Vec3::ZERO; n];
+    let mut overstretched = Vec::new();
     if n_contacts > 0 {
         ws.a.mul(&m.pattern, &dv, &mut adv);
+        overstretched = overstretched_nodes(m, &state.x, p.tension_friction_max_stretch);
     }
     for i in 0..n {
         let mut v = state.v[i] + dv[i];
