@@ -118,11 +118,6 @@ impl MeshCollider {
         self
     }
 
-    /// The floor's height, if the body stands on one.
-    pub fn floor(&self) -> Option<f64> {
-        self.floor
-    }
-
     pub fn sdf(&self) -> &MeshSdf {
         &self.sdf
     }
@@ -146,6 +141,11 @@ impl MeshCollider {
 }
 
 impl Collider for MeshCollider {
+    /// The floor's height, if the body stands on one.
+    fn floor(&self) -> Option<f64> {
+        self.floor
+    }
+
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
         self.proximity_in(&self.sdf, p, max_distance)
     }

@@ -4,6 +4,7 @@
 //! matrix itself with a symmetric Gauss-Seidel (SSOR) preconditioner, applied by Eisenstat's trick.
 
 use crate::math::{Mat3, Vec3};
+use crate::multigrid::{safe_inverse, Multigrid, SweepMatrix};
 use crate::sparse::{dot, sum_by, BlockMatrix, BlockPattern, CHUNK};
 use rayon::prelude::*;
 
@@ -49,6 +50,8 @@ pub enum Preconditioner<'a> {
     /// Symmetric successive over-relaxation with factor `omega` in (0, 2), sweeping in `order`
     /// ([`solve_ssor`], [`sweep_order`]).
     Ssor { omega: f64, order: &'a [u32] },
+    /// An aggregation multigrid V-cycle with Gauss-Seidel sweeps in `order` ([`solve_multigrid`]).
+    Multigrid { order: &'a [u32] },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -71,8 +74,10 @@ pub fn solve(
     max_iter: usize,
     preconditioner: Preconditioner,
 ) -> CgStats {
-    if let Preconditioner::Ssor { omega, order } = preconditioner {
-        return solve_ssor(a, p, order, b, filter, x, tol, max_iter, omega);
+    match preconditioner {
+        Preconditioner::Ssor { omega, order } => return solve_ssor(a, p, order, b, filter, x, tol, max_iter, omega),
+        Preconditioner::Multigrid { order } => return solve_multigrid(a, p, order, b, filter, x, tol, max_iter),
+        Preconditioner::BlockJacobi => {}
     }
     let n = b.len();
     let precond: Vec<Mat3> = a
@@ -258,55 +263,9 @@ pub fn solve_ssor(
     omega: f64,
 ) -> CgStats {
     let n = b.len();
-    let mut s: Vec<Option<Mat3>> = vec![None; n];
-    for &(i, m) in &filter.constrained {
-        s[i as usize] = Some(m);
-    }
+    let (am, s) = filtered_sweep_matrix(a, p, order, filter);
     let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
-    let mut pos = vec![0u32; n];
-    for (k, &i) in order.iter().enumerate() {
-        pos[i as usize] = k as u32;
-    }
-    // Â in the sweep order: per position, its diagonal block and its off-diagonal blocks with the
-    // neighbour's position, lower ones in its range first, then upper ones in its range, then the others.
-    let mut diag = Vec::with_capacity(n);
-    let mut start = Vec::with_capacity(n + 1);
-    let mut split = Vec::with_capacity(n);
-    let mut blocks: Vec<(Mat3, u32)> = Vec::with_capacity(p.cols.len());
-    let mut row: Vec<(u8, Mat3, u32)> = Vec::new();
-    for (k, &i) in order.iter().enumerate() {
-        let i = i as usize;
-        let range = k / SWEEP_CHUNK;
-        row.clear();
-        for kk in p.row_start[i]..p.row_start[i + 1] {
-            let c = p.cols[kk] as usize;
-            let mut blk = a.blocks[kk];
-            if c == i {
-                if let Some(si) = s[i] {
-                    let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
-                    blk = si * blk * si + (Mat3::IDENTITY - si) * scale;
-                }
-                diag.push(blk);
-                continue;
-            }
-            if let Some(si) = s[i] {
-                blk = si * blk;
-            }
-            if let Some(sc) = s[c] {
-                blk *= sc;
-            }
-            let pc = pos[c];
-            let kind = if pc as usize / SWEEP_CHUNK != range { 2 } else { u8::from(pc as usize > k) };
-            row.push((kind, blk, pc));
-        }
-        row.sort_by_key(|&(kind, _, pc)| (kind, pc));
-        start.push(blocks.len());
-        let lower = row.iter().filter(|r| r.0 == 0).count();
-        let upper = row.iter().filter(|r| r.0 == 1).count();
-        split.push([blocks.len() + lower, blocks.len() + lower + upper]);
-        blocks.extend(row.iter().map(|&(_, blk, pc)| (blk, pc)));
-    }
-    start.push(blocks.len());
+    let (diag, start, split, blocks) = (&am.diag, &am.start, &am.split, &am.blocks);
     // In the sweep order from here: the right-hand side S (b - A z) and the guess S x.
     let z: Vec<Vec3> = (0..n).map(|i| x[i] - filtered(i, x[i])).collect();
     let mut az = vec![Vec3::ZERO; n];
@@ -315,9 +274,8 @@ pub fn solve_ssor(
     let y0: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
     // D~, its inverse and K = 2 D~ - D.
     let dt: Vec<Mat3> = diag.iter().map(|d| *d * (1.0 / omega)).collect();
-    let dt_inv: Vec<Mat3> =
-        dt.iter().map(|d| if d.determinant().abs() > 1e-300 { d.inverse() } else { Mat3::IDENTITY }).collect();
-    let k_diag: Vec<Mat3> = dt.iter().zip(&diag).map(|(t, d)| *t * 2.0 - *d).collect();
+    let dt_inv: Vec<Mat3> = dt.iter().map(|d| safe_inverse(*d)).collect();
+    let k_diag: Vec<Mat3> = dt.iter().zip(diag).map(|(t, d)| *t * 2.0 - *d).collect();
     // E^-1 v (forward) and E^-T v (backward) into `out`, each sweep range on its own.
     let forward = |v: &[Vec3], out: &mut [Vec3]| {
         out.par_chunks_mut(SWEEP_CHUNK).enumerate().for_each(|(ci, out)| {
@@ -410,8 +368,117 @@ pub fn solve_ssor(
     CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
 }
 
+/// The filtered matrix Â = S A S + (I - S) d of [`solve_ssor`] in the sweep order `order` (row k is node
+/// `order[k]`, columns are sweep positions), and each node's filter S_i (`None` when free).
+pub(crate) fn filtered_sweep_matrix(
+    a: &BlockMatrix,
+    p: &BlockPattern,
+    order: &[u32],
+    filter: &Filter,
+) -> (SweepMatrix, Vec<Option<Mat3>>) {
+    let n = order.len();
+    let mut s: Vec<Option<Mat3>> = vec![None; n];
+    for &(i, m) in &filter.constrained {
+        s[i as usize] = Some(m);
+    }
+    let mut pos = vec![0u32; n];
+    for (k, &i) in order.iter().enumerate() {
+        pos[i as usize] = k as u32;
+    }
+    let mut diag = Vec::with_capacity(n);
+    let rows: Vec<Vec<(u32, Mat3)>> = order
+        .iter()
+        .map(|&i| {
+            let i = i as usize;
+            let mut row = Vec::with_capacity(p.row_start[i + 1] - p.row_start[i]);
+            for kk in p.row_start[i]..p.row_start[i + 1] {
+                let c = p.cols[kk] as usize;
+                let mut blk = a.blocks[kk];
+                if c == i {
+                    if let Some(si) = s[i] {
+                        let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
+                        blk = si * blk * si + (Mat3::IDENTITY - si) * scale;
+                    }
+                    diag.push(blk);
+                    continue;
+                }
+                if let Some(si) = s[i] {
+                    blk = si * blk;
+                }
+                if let Some(sc) = s[c] {
+                    blk *= sc;
+                }
+                row.push((pos[c], blk));
+            }
+            row
+        })
+        .collect();
+    (SweepMatrix::from_rows(diag, rows), s)
+}
+
+/// [`solve`] on the filtered system of [`solve_ssor`], preconditioned by an aggregation multigrid V-cycle
+/// ([`Multigrid`]) instead of SSOR: for stiff cloth, a fraction of SSOR's iterations at about twice the
+/// cost of each.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_multigrid(
+    a: &BlockMatrix,
+    p: &BlockPattern,
+    order: &[u32],
+    b: &[Vec3],
+    filter: &Filter,
+    x: &mut [Vec3],
+    tol: f64,
+    max_iter: usize,
+) -> CgStats {
+    let n = b.len();
+    let (am, s) = filtered_sweep_matrix(a, p, order, filter);
+    let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
+    let z: Vec<Vec3> = (0..n).map(|i| x[i] - filtered(i, x[i])).collect();
+    let mut az = vec![Vec3::ZERO; n];
+    a.mul(p, &z, &mut az);
+    let rhs: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
+    let mut y: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+    let mg = Multigrid::new(&am);
+    let mut mr = vec![Vec3::ZERO; n];
+    mg.apply(&am, &rhs, &mut mr);
+    let delta0 = dot(&rhs, &mr);
+    if delta0 <= 0.0 || !delta0.is_finite() {
+        return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
+    }
+    let mut q = vec![Vec3::ZERO; n];
+    am.mul(&y, &mut q);
+    let mut r: Vec<Vec3> = (0..n).map(|k| rhs[k] - q[k]).collect();
+    mg.apply(&am, &r, &mut mr);
+    let mut c = mr.clone();
+    let mut delta = dot(&r, &mr);
+    let eps2 = tol * tol;
+    let mut it = 0;
+    while it < max_iter && delta > eps2 * delta0 {
+        am.mul(&c, &mut q);
+        let cq = dot(&c, &q);
+        if cq.is_nan() || cq <= 0.0 {
+            break;
+        }
+        let alpha = delta / cq;
+        y.par_iter_mut().zip(c.par_iter()).for_each(|(y, c)| *y += *c * alpha);
+        r.par_iter_mut().zip(q.par_iter()).for_each(|(r, q)| *r -= *q * alpha);
+        mg.apply(&am, &r, &mut mr);
+        let old = delta;
+        delta = dot(&r, &mr);
+        let beta = delta / old;
+        c.par_iter_mut().zip(mr.par_iter()).for_each(|(c, m)| *c = *m + *c * beta);
+        it += 1;
+    }
+    for (k, &i) in order.iter().enumerate() {
+        let i = i as usize;
+        x[i] = z[i] + filtered(i, y[k]);
+    }
+    let rel = (delta.max(0.0) / delta0).sqrt();
+    CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+}
+
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::math::outer;
 
@@ -438,6 +505,7 @@ mod tests {
             Preconditioner::BlockJacobi,
             Preconditioner::Ssor { omega: 1.0, order: &order },
             Preconditioner::Ssor { omega: 1.5, order: &order },
+            Preconditioner::Multigrid { order: &order },
         ] {
             let mut x = x.clone();
             let st = solve(&a, &p, &b, &f, &mut x, 1e-10, 500, pre);
@@ -457,7 +525,7 @@ mod tests {
 
     /// A stiff square sheet (a grid of springs much stiffer than its masses, as cloth at a step's time
     /// scale), larger than a sweep range, with contacts (one direction fixed) and pinned nodes.
-    fn stiff_sheet(side: usize) -> (BlockPattern, BlockMatrix, Vec<Vec3>, Filter, Vec<Vec3>) {
+    pub(crate) fn stiff_sheet(side: usize) -> (BlockPattern, BlockMatrix, Vec<Vec3>, Filter, Vec<Vec3>) {
         let n = side * side;
         let id = |r: usize, c: usize| (r * side + c) as u32;
         let mut pairs = Vec::new();
@@ -541,5 +609,38 @@ mod tests {
         let (x2, st2) = run(2);
         assert_eq!(st2.iterations, ssor.iterations);
         assert!(xs.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
+    }
+
+    #[test]
+    fn multigrid_solves_what_ssor_solves_in_fewer_iterations_on_any_thread_count() {
+        let (p, a, b, f, x0) = stiff_sheet(80); // 6400 nodes: four sweep ranges, three levels
+        let order = sweep_order(&p);
+        let run = |threads: usize, pre: Preconditioner| {
+            let mut x = x0.clone();
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let st = pool.install(|| solve(&a, &p, &b, &f, &mut x, 1e-10, 5000, pre));
+            (x, st)
+        };
+        let (xs, ssor) = run(1, Preconditioner::Ssor { omega: 1.0, order: &order });
+        let (xm, mg) = run(1, Preconditioner::Multigrid { order: &order });
+        assert!(ssor.converged && mg.converged, "{ssor:?} {mg:?}");
+        assert!(
+            3 * mg.iterations < ssor.iterations,
+            "multigrid {} iterations, SSOR {}",
+            mg.iterations,
+            ssor.iterations
+        );
+        let scale = xs.iter().map(|v| v.length()).fold(0.0, f64::max);
+        for (i, (m, s)) in xm.iter().zip(&xs).enumerate() {
+            assert!((*m - *s).length() < 1e-6 * scale, "node {i}: multigrid {m}, SSOR {s}");
+        }
+        for &(i, si) in &f.constrained {
+            let i = i as usize;
+            let fixed = |v: Vec3| v - si * v;
+            assert!((fixed(xm[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
+        }
+        let (x2, st2) = run(2, Preconditioner::Multigrid { order: &order });
+        assert_eq!(st2.iterations, mg.iterations);
+        assert!(xm.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
     }
 }

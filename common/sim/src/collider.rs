@@ -51,6 +51,11 @@ pub trait Collider: Sync {
     fn corner_edges(&self) -> &[[u32; 2]] {
         &[]
     }
+
+    /// The height of a floor (the half-space below it solid), if the collider has one.
+    fn floor(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// No collider at all.
@@ -73,6 +78,10 @@ impl Collider for Floor {
     fn proximity(&self, p: Vec3, max_distance: f64) -> Option<Proximity> {
         let d = p.y - self.height;
         (d < max_distance).then_some(Proximity { distance: d, normal: Vec3::Y })
+    }
+
+    fn floor(&self) -> Option<f64> {
+        Some(self.height)
     }
 }
 

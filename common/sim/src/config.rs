@@ -238,6 +238,13 @@ pub struct SimConfig {
     /// 14.6 with the same number clean (35). Over 1.5 it took more iterations than at 1. Sewing keeps block
     /// Jacobi: its solves stop at `sewing_cg_max_iterations` by design, and its behaviour was tuned there.
     pub ssor_omega: f64,
+    /// While draping, precondition CG by an aggregation multigrid V-cycle ([`crate::multigrid`]) instead
+    /// of `ssor_omega`'s SSOR (still used when this is off). On woven cotton shirting (2000 N/m) a tee's
+    /// draping steps took 123 iterations instead of 588, and 0.14 s instead of 0.29 (two threads); over the
+    /// built-in templates at their defaults on a woman and a man, the drapes took 142 s instead of 203,
+    /// all clean both ways. Sewing keeps block Jacobi (multigrid there converged its solves in 40-80
+    /// iterations, which took longer than Jacobi's capped 100, with as many steps).
+    pub multigrid: bool,
     /// A drape not at rest after this many draping steps solves ten times more tightly from then on. The
     /// error a solve leaves can feed a slow swing through friction: a flared denim skirt swung at 1.5 s
     /// periods for 600 steps (its kinetic energy growing from 0.03 to 2.7 within a swing, where air damping
@@ -318,6 +325,7 @@ impl Default for SimConfig {
             cg_tolerance: 1e-3,
             cg_max_iterations: 200,
             ssor_omega: 1.0,
+            multigrid: true,
             cg_tighten_after_steps: 100,
             waist_level_cm: None,
             strapless_level_cm: None,

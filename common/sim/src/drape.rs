@@ -69,6 +69,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         cg_tolerance: cfg.draping_cg_tolerance(),
         cg_max_iterations: cfg.draping_cg_max_iterations(),
         ssor_omega: cfg.ssor_omega,
+        multigrid: cfg.multigrid,
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
         static_friction: gravity > 0.0,
@@ -139,6 +140,7 @@ pub fn drape_observed(
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     p.cg_tolerance = cfg.cg_tolerance;
     p.ssor_omega = 0.0;
+    p.multigrid = false;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
     // Panels pulled together cross each other while sewing; edge repulsion would hold them crossed (see

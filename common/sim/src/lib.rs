@@ -17,6 +17,7 @@ mod fd_check;
 pub mod math;
 pub mod membrane;
 pub mod model;
+pub mod multigrid;
 pub mod quality;
 mod scenario_tests;
 pub mod self_collision;

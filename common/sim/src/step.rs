@@ -36,6 +36,8 @@ pub struct StepParams {
     pub cg_max_iterations: usize,
     /// SSOR's relaxation factor for CG's preconditioner (see [`crate::cg::solve_ssor`]); 0 = block Jacobi.
     pub ssor_omega: f64,
+    /// Precondition by multigrid instead ([`crate::cg::solve_multigrid`]).
+    pub multigrid: bool,
     pub spring_stiffness: f64,
     pub spring_force_cap: f64,
     /// Contacts may stick (static friction); off while sewing, where panels must slide around the body.
@@ -365,7 +367,9 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             constrain(i, c, &mut filter, &mut dv);
         }
     }
-    let pre = if p.ssor_omega > 0.0 {
+    let pre = if p.multigrid {
+        Preconditioner::Multigrid { order: &m.sweep_order }
+    } else if p.ssor_omega > 0.0 {
         Preconditioner::Ssor { omega: p.ssor_omega, order: &m.sweep_order }
     } else {
         Preconditioner::BlockJacobi
@@ -563,7 +567,7 @@ fn push_off_body_corners(
             Some((hit.triangle, hit.barycentric, nrm * (clearance - s)))
         })
         .collect();
-    apply_pushes(m, state, pushes.into_iter().flatten(), &mut ws.outside)
+    apply_pushes(m, state, pushes.into_iter().flatten(), collider.floor(), &mut ws.outside)
 }
 
 /// How far (cm) [`project_out`] looks for the surface so that its miss still bounds the distance of a node
@@ -623,12 +627,14 @@ pub fn settle_contacts(m: &Model, state: &mut State, collider: &dyn Collider, th
 
 /// Moves cloth triangles by the given pushes: (triangle, barycentric point, displacement of that point).
 /// Each node takes the average of its shares (w / sum w^2 of the displacement) and loses its velocity into
-/// the cloth; its bound in `outside` (see [`Workspace`]) drops by the distance moved. Returns the number of
-/// pushes applied.
+/// the cloth; its bound in `outside` (see [`Workspace`]) drops by the distance moved. No node is pushed below
+/// the `floor`: a body corner on the sole of a foot pushed a trouser hem lying under it into the floor, and
+/// the drape could end there. Returns the number of pushes applied.
 fn apply_pushes(
     m: &Model,
     state: &mut State,
     pushes: impl Iterator<Item = (u32, [f64; 3], Vec3)>,
+    floor: Option<f64>,
     outside: &mut [f64],
 ) -> usize {
     let mut pushed = 0;
@@ -651,7 +657,10 @@ fn apply_pushes(
         if count[i] == 0 {
             continue;
         }
-        let d = shift[i] / f64::from(count[i]);
+        let mut d = shift[i] / f64::from(count[i]);
+        if let Some(f) = floor {
+            d.y = d.y.max(f.min(state.x[i].y) - state.x[i].y);
+        }
         state.x[i] += d;
         outside[i] -= d.length();
         let nrm = d.normalize_or_zero();
@@ -693,7 +702,7 @@ fn push_off_body_edges(
             Some((hit.triangle, hit.barycentric, n * (depth + clearance)))
         })
         .collect();
-    apply_pushes(m, state, pushes.into_iter().flatten(), &mut ws.outside)
+    apply_pushes(m, state, pushes.into_iter().flatten(), collider.floor(), &mut ws.outside)
 }
 
 /// Whether cloth triangle `t` of `m` passes through the arms (all its nodes do).

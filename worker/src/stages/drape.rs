@@ -123,7 +123,7 @@ pub fn drape_file_observed(
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| StageError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
-    if let Some(floor) = collider.floor() {
+    if let Some(floor) = gf_sim::collider::Collider::floor(&collider) {
         let lowest = g.positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
         if lowest < floor {
             tracing::warn!(
