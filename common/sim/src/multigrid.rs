@@ -22,6 +22,10 @@ use rayon::prelude::*;
 /// Nodes at or below which a level is solved directly.
 const COARSEST: usize = 64;
 
+/// Nodes above which a level where coarsening stalled is not factored (its dense factor would cost
+/// (3n)^3 / 3 operations): it gets a symmetric Gauss-Seidel sweep instead.
+const DENSE_MAX: usize = 256;
+
 /// A block-sparse symmetric matrix in sweep order: per row its diagonal block, and its off-diagonal
 /// blocks with their columns, first the lower ones inside its sweep range, then the upper ones inside it,
 /// then those in other ranges.
@@ -174,22 +178,27 @@ struct Coarse {
     colours: Vec<u8>,
 }
 
-/// The hierarchy over a fine matrix, down to a level of at most [`COARSEST`] nodes, factored densely.
+/// The hierarchy over a fine matrix, down to a level of at most [`COARSEST`] nodes (or where coarsening
+/// stalls), solved there by a dense Cholesky factor, or swept if it is larger than [`DENSE_MAX`].
 #[derive(Debug)]
 pub struct Multigrid {
     fine_colours: Vec<u8>,
     levels: Vec<Coarse>,
-    /// The coarsest level's dense Cholesky factor (row-major lower triangle, 3n x 3n).
-    chol: Vec<f64>,
-    chol_n: usize,
+    /// The coarsest level's dense Cholesky factor (row-major lower triangle, 3n x 3n), if factored.
+    chol: Option<(Vec<f64>, usize)>,
 }
 
 impl Multigrid {
     pub fn new(fine: &SweepMatrix) -> Self {
+        Self::build(fine, COARSEST, DENSE_MAX)
+    }
+
+    /// [`Self::new`] with the limits as arguments.
+    fn build(fine: &SweepMatrix, coarsest: usize, dense_max: usize) -> Self {
         let mut levels: Vec<Coarse> = Vec::new();
         loop {
             let a = levels.last().map_or(fine, |l| &l.a);
-            if a.n() <= COARSEST {
+            if a.n() <= coarsest {
                 break;
             }
             let aggregate = aggregate(a, 0.08 * 0.5f64.powi(levels.len() as i32));
@@ -202,8 +211,17 @@ impl Multigrid {
             levels.push(Coarse { aggregate, a: coarse, colours });
         }
         let last = levels.last().map_or(fine, |l| &l.a);
-        let (chol, chol_n) = dense_cholesky(last);
-        Self { fine_colours: fine.range_colours(), levels, chol, chol_n }
+        let chol = (last.n() <= dense_max).then(|| dense_cholesky(last));
+        Self { fine_colours: fine.range_colours(), levels, chol }
+    }
+
+    /// The sweep-range colours of level `level` (0: the fine matrix).
+    fn colours(&self, level: usize) -> &[u8] {
+        if level == 0 {
+            &self.fine_colours
+        } else {
+            &self.levels[level - 1].colours
+        }
     }
 
     /// z = M^-1 r for the fine matrix `fine` this hierarchy was built on.
@@ -212,12 +230,19 @@ impl Multigrid {
     }
 
     fn cycle(&self, level: usize, a: &SweepMatrix, r: &[Vec3], z: &mut [Vec3]) {
+        let colours = self.colours(level);
         if level == self.levels.len() {
-            self.solve_coarsest(r, z);
+            match &self.chol {
+                Some((l, n)) => solve_dense(l, *n, r, z),
+                None => {
+                    z.iter_mut().for_each(|v| *v = Vec3::ZERO);
+                    a.sweep(r, z, true, true, colours);
+                    a.sweep(r, z, false, false, colours);
+                }
+            }
             return;
         }
         let below = &self.levels[level];
-        let colours = if level == 0 { &self.fine_colours } else { &self.levels[level - 1].colours };
         z.iter_mut().for_each(|v| *v = Vec3::ZERO);
         a.sweep(r, z, true, true, colours);
         let mut rest = vec![Vec3::ZERO; a.n()];
@@ -238,28 +263,27 @@ impl Multigrid {
         }
         a.sweep(r, z, false, false, colours);
     }
+}
 
-    fn solve_coarsest(&self, r: &[Vec3], z: &mut [Vec3]) {
-        let n = self.chol_n;
-        let l = &self.chol;
-        let mut y: Vec<f64> = r.iter().flat_map(|v| v.to_array()).collect();
-        for i in 0..n {
-            let mut s = y[i];
-            for j in 0..i {
-                s -= l[i * n + j] * y[j];
-            }
-            y[i] = s / l[i * n + i];
+/// z = A^-1 r by the dense Cholesky factor `l` (3n x 3n, [`dense_cholesky`]).
+fn solve_dense(l: &[f64], n: usize, r: &[Vec3], z: &mut [Vec3]) {
+    let mut y: Vec<f64> = r.iter().flat_map(|v| v.to_array()).collect();
+    for i in 0..n {
+        let mut s = y[i];
+        for j in 0..i {
+            s -= l[i * n + j] * y[j];
         }
-        for i in (0..n).rev() {
-            let mut s = y[i];
-            for j in i + 1..n {
-                s -= l[j * n + i] * y[j];
-            }
-            y[i] = s / l[i * n + i];
+        y[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = y[i];
+        for j in i + 1..n {
+            s -= l[j * n + i] * y[j];
         }
-        for (k, v) in z.iter_mut().enumerate() {
-            *v = Vec3::new(y[3 * k], y[3 * k + 1], y[3 * k + 2]);
-        }
+        y[i] = s / l[i * n + i];
+    }
+    for (k, v) in z.iter_mut().enumerate() {
+        *v = Vec3::new(y[3 * k], y[3 * k + 1], y[3 * k + 2]);
     }
 }
 
@@ -437,11 +461,19 @@ mod tests {
     fn the_cycle_is_symmetric_positive_definite() {
         let a = sheet_matrix(80);
         let mg = Multigrid::new(&a);
-        assert!(mg.levels.len() >= 2, "{} levels", mg.levels.len());
+        assert!(mg.levels.len() >= 2 && mg.chol.is_some(), "{} levels", mg.levels.len());
+        assert_symmetric_positive(&a, &mg);
+        // A coarsest level too large to factor is swept instead.
+        let swept = Multigrid::build(&a, 2000, 0);
+        assert!(!swept.levels.is_empty() && swept.chol.is_none());
+        assert_symmetric_positive(&a, &swept);
+    }
+
+    fn assert_symmetric_positive(a: &SweepMatrix, mg: &Multigrid) {
         let (u, v) = (wave(a.n(), 0.1), wave(a.n(), 1.7));
         let (mut mu, mut mv) = (vec![Vec3::ZERO; a.n()], vec![Vec3::ZERO; a.n()]);
-        mg.apply(&a, &u, &mut mu);
-        mg.apply(&a, &v, &mut mv);
+        mg.apply(a, &u, &mut mu);
+        mg.apply(a, &v, &mut mv);
         let (uv, vu) = (dot(&u, &mv), dot(&v, &mu));
         assert!((uv - vu).abs() < 1e-9 * uv.abs().max(vu.abs()), "u.Mv {uv}, v.Mu {vu}");
         assert!(dot(&u, &mu) > 0.0 && dot(&v, &mv) > 0.0);
