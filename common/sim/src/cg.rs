@@ -571,76 +571,58 @@ pub(crate) mod tests {
         (p, a, b, f, x)
     }
 
-    #[test]
-    fn ssor_solves_what_block_jacobi_solves_in_fewer_iterations_on_any_thread_count() {
-        let (p, a, b, f, x0) = stiff_sheet(60); // 3600 nodes: two sweep ranges
-        assert!(p.rows() > SWEEP_CHUNK);
+    /// On the stiff sheet of `side` x `side` nodes, `better` needs fewer than 1/`factor` of `worse`'s
+    /// iterations for the same solution, keeps the prescribed directions exactly, and gives the same bits on
+    /// two threads as on one.
+    fn assert_better(
+        side: usize,
+        better: impl Fn(&[u32]) -> Preconditioner,
+        worse: impl Fn(&[u32]) -> Preconditioner,
+        factor: usize,
+    ) {
+        let (p, a, b, f, x0) = stiff_sheet(side);
         let order = sweep_order(&p);
         let mut seen = order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..p.rows() as u32).collect::<Vec<_>>(), "the sweep order is a permutation");
-        let mut xj = x0.clone();
-        let jacobi = solve(&a, &p, &b, &f, &mut xj, 1e-10, 5000, Preconditioner::BlockJacobi);
-        let run = |threads: usize| {
-            let mut x = x0.clone();
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let pre = Preconditioner::Ssor { omega: 1.0, order: &order };
-            let st = pool.install(|| solve(&a, &p, &b, &f, &mut x, 1e-10, 5000, pre));
-            (x, st)
-        };
-        let (xs, ssor) = run(1);
-        assert!(jacobi.converged && ssor.converged, "{jacobi:?} {ssor:?}");
-        assert!(
-            2 * ssor.iterations < jacobi.iterations,
-            "SSOR {} iterations, block Jacobi {}",
-            ssor.iterations,
-            jacobi.iterations
-        );
-        let scale = xj.iter().map(|v| v.length()).fold(0.0, f64::max);
-        for (i, (s, j)) in xs.iter().zip(&xj).enumerate() {
-            assert!((*s - *j).length() < 1e-6 * scale, "node {i}: SSOR {s}, block Jacobi {j}");
-        }
-        // The prescribed directions are kept exactly.
-        for &(i, si) in &f.constrained {
-            let i = i as usize;
-            let fixed = |v: Vec3| v - si * v;
-            assert!((fixed(xs[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
-        }
-        let (x2, st2) = run(2);
-        assert_eq!(st2.iterations, ssor.iterations);
-        assert!(xs.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
-    }
-
-    #[test]
-    fn multigrid_solves_what_ssor_solves_in_fewer_iterations_on_any_thread_count() {
-        let (p, a, b, f, x0) = stiff_sheet(80); // 6400 nodes: four sweep ranges, three levels
-        let order = sweep_order(&p);
         let run = |threads: usize, pre: Preconditioner| {
             let mut x = x0.clone();
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let st = pool.install(|| solve(&a, &p, &b, &f, &mut x, 1e-10, 5000, pre));
             (x, st)
         };
-        let (xs, ssor) = run(1, Preconditioner::Ssor { omega: 1.0, order: &order });
-        let (xm, mg) = run(1, Preconditioner::Multigrid { order: &order });
-        assert!(ssor.converged && mg.converged, "{ssor:?} {mg:?}");
-        assert!(
-            3 * mg.iterations < ssor.iterations,
-            "multigrid {} iterations, SSOR {}",
-            mg.iterations,
-            ssor.iterations
-        );
-        let scale = xs.iter().map(|v| v.length()).fold(0.0, f64::max);
-        for (i, (m, s)) in xm.iter().zip(&xs).enumerate() {
-            assert!((*m - *s).length() < 1e-6 * scale, "node {i}: multigrid {m}, SSOR {s}");
+        let (xw, w) = run(1, worse(&order));
+        let (xb, bs) = run(1, better(&order));
+        assert!(w.converged && bs.converged, "{bs:?} {w:?}");
+        assert!(factor * bs.iterations < w.iterations, "{} iterations against {}", bs.iterations, w.iterations);
+        let scale = xw.iter().map(|v| v.length()).fold(0.0, f64::max);
+        for (i, (x, y)) in xb.iter().zip(&xw).enumerate() {
+            assert!((*x - *y).length() < 1e-6 * scale, "node {i}: {x} against {y}");
         }
         for &(i, si) in &f.constrained {
             let i = i as usize;
             let fixed = |v: Vec3| v - si * v;
-            assert!((fixed(xm[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
+            assert!((fixed(xb[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
         }
-        let (x2, st2) = run(2, Preconditioner::Multigrid { order: &order });
-        assert_eq!(st2.iterations, mg.iterations);
-        assert!(xm.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
+        let (x2, st2) = run(2, better(&order));
+        assert_eq!(st2.iterations, bs.iterations);
+        assert!(xb.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
+    }
+
+    #[test]
+    fn ssor_solves_what_block_jacobi_solves_in_fewer_iterations_on_any_thread_count() {
+        // 3600 nodes: two sweep ranges.
+        assert_better(60, |order| Preconditioner::Ssor { omega: 1.0, order }, |_| Preconditioner::BlockJacobi, 2);
+    }
+
+    #[test]
+    fn multigrid_solves_what_ssor_solves_in_fewer_iterations_on_any_thread_count() {
+        // 6400 nodes: four sweep ranges, three levels.
+        assert_better(
+            80,
+            |order| Preconditioner::Multigrid { order },
+            |order| Preconditioner::Ssor { omega: 1.0, order },
+            3,
+        );
     }
 }
