@@ -263,15 +263,9 @@ pub fn solve_ssor(
     omega: f64,
 ) -> CgStats {
     let n = b.len();
-    let (am, s) = filtered_sweep_matrix(a, p, order, filter);
-    let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
-    let (diag, start, split, blocks) = (&am.diag, &am.start, &am.split, &am.blocks);
-    // In the sweep order from here: the right-hand side S (b - A z) and the guess S x.
-    let z: Vec<Vec3> = (0..n).map(|i| x[i] - filtered(i, x[i])).collect();
-    let mut az = vec![Vec3::ZERO; n];
-    a.mul(p, &z, &mut az);
-    let rhs: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
-    let y0: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+    let sys = FilteredSystem::new(a, p, order, b, filter, x);
+    let (rhs, y0) = (&sys.rhs, &sys.y0);
+    let (diag, start, split, blocks) = (&sys.a.diag, &sys.a.start, &sys.a.split, &sys.a.blocks);
     // D~, its inverse and K = 2 D~ - D.
     let dt: Vec<Mat3> = diag.iter().map(|d| *d * (1.0 / omega)).collect();
     let dt_inv: Vec<Mat3> = dt.iter().map(|d| safe_inverse(*d)).collect();
@@ -360,12 +354,40 @@ pub fn solve_ssor(
     }
     let mut y = vec![Vec3::ZERO; n];
     backward(&yh, &mut y);
-    for (k, &i) in order.iter().enumerate() {
-        let i = i as usize;
-        x[i] = z[i] + filtered(i, y[k]);
-    }
+    sys.solution(order, &y, x);
     let rel = (delta.max(0.0) / delta0).sqrt();
     CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+}
+
+/// The filtered system of [`solve_ssor`] and [`solve_multigrid`] in the sweep order: Â y = S (b - A z), with
+/// z = (I - S) x the prescribed part of the guess `x` and y0 = S x the rest.
+struct FilteredSystem {
+    a: SweepMatrix,
+    s: Vec<Option<Mat3>>,
+    z: Vec<Vec3>,
+    rhs: Vec<Vec3>,
+    y0: Vec<Vec3>,
+}
+
+impl FilteredSystem {
+    fn new(a: &BlockMatrix, p: &BlockPattern, order: &[u32], b: &[Vec3], filter: &Filter, x: &[Vec3]) -> Self {
+        let (am, s) = filtered_sweep_matrix(a, p, order, filter);
+        let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
+        let z: Vec<Vec3> = (0..x.len()).map(|i| x[i] - filtered(i, x[i])).collect();
+        let mut az = vec![Vec3::ZERO; x.len()];
+        a.mul(p, &z, &mut az);
+        let rhs = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
+        let y0 = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+        Self { a: am, s, z, rhs, y0 }
+    }
+
+    /// x = z + S y, for y in the sweep order.
+    fn solution(&self, order: &[u32], y: &[Vec3], x: &mut [Vec3]) {
+        for (k, &i) in order.iter().enumerate() {
+            let i = i as usize;
+            x[i] = self.z[i] + self.s[i].map_or(y[k], |si| si * y[k]);
+        }
+    }
 }
 
 /// The filtered matrix Â = S A S + (I - S) d of [`solve_ssor`] in the sweep order `order` (row k is node
@@ -431,13 +453,9 @@ pub fn solve_multigrid(
     max_iter: usize,
 ) -> CgStats {
     let n = b.len();
-    let (am, s) = filtered_sweep_matrix(a, p, order, filter);
-    let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
-    let z: Vec<Vec3> = (0..n).map(|i| x[i] - filtered(i, x[i])).collect();
-    let mut az = vec![Vec3::ZERO; n];
-    a.mul(p, &z, &mut az);
-    let rhs: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
-    let mut y: Vec<Vec3> = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+    let sys = FilteredSystem::new(a, p, order, b, filter, x);
+    let (am, rhs) = (&sys.a, &sys.rhs);
+    let mut y = sys.y0.clone();
     let mg = Multigrid::new(&am);
     let mut mr = vec![Vec3::ZERO; n];
     mg.apply(&am, &rhs, &mut mr);
@@ -469,10 +487,7 @@ pub fn solve_multigrid(
         c.par_iter_mut().zip(mr.par_iter()).for_each(|(c, m)| *c = *m + *c * beta);
         it += 1;
     }
-    for (k, &i) in order.iter().enumerate() {
-        let i = i as usize;
-        x[i] = z[i] + filtered(i, y[k]);
-    }
+    sys.solution(order, &y, x);
     let rel = (delta.max(0.0) / delta0).sqrt();
     CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
 }
