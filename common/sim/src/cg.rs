@@ -316,7 +316,7 @@ pub fn solve_ssor(
         out.par_iter_mut().zip(t.par_iter()).for_each(|(o, t)| *o += *t);
     };
     let mut bh = vec![Vec3::ZERO; n];
-    forward(&rhs, &mut bh);
+    forward(rhs, &mut bh);
     let delta0 = sum_by(n, |k| bh[k].dot(dt[k] * bh[k]));
     if delta0 <= 0.0 || !delta0.is_finite() {
         return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
@@ -456,17 +456,17 @@ pub fn solve_multigrid(
     let sys = FilteredSystem::new(a, p, order, b, filter, x);
     let (am, rhs) = (&sys.a, &sys.rhs);
     let mut y = sys.y0.clone();
-    let mg = Multigrid::new(&am);
+    let mg = Multigrid::new(am);
     let mut mr = vec![Vec3::ZERO; n];
-    mg.apply(&am, &rhs, &mut mr);
-    let delta0 = dot(&rhs, &mr);
+    mg.apply(am, rhs, &mut mr);
+    let delta0 = dot(rhs, &mr);
     if delta0 <= 0.0 || !delta0.is_finite() {
         return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
     }
     let mut q = vec![Vec3::ZERO; n];
     am.mul(&y, &mut q);
     let mut r: Vec<Vec3> = (0..n).map(|k| rhs[k] - q[k]).collect();
-    mg.apply(&am, &r, &mut mr);
+    mg.apply(am, &r, &mut mr);
     let mut c = mr.clone();
     let mut delta = dot(&r, &mr);
     let eps2 = tol * tol;
@@ -480,7 +480,7 @@ pub fn solve_multigrid(
         let alpha = delta / cq;
         y.par_iter_mut().zip(c.par_iter()).for_each(|(y, c)| *y += *c * alpha);
         r.par_iter_mut().zip(q.par_iter()).for_each(|(r, q)| *r -= *q * alpha);
-        mg.apply(&am, &r, &mut mr);
+        mg.apply(am, &r, &mut mr);
         let old = delta;
         delta = dot(&r, &mr);
         let beta = delta / old;
