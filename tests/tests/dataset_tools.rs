@@ -24,10 +24,10 @@ fn run_dataset(seed: u64) -> PathBuf {
         "templates": [{"builtin": "skirt_flared", "count": 3}, {"builtin": "skirt_pencil_4", "count": 2}],
         "stages": ["sample", "drape", "scan", "render"],
         // A step budget some garments need more than (they are flagged `static_equilibrium`), so that the
-        // tools have flagged and clean garments to tell apart. At 5 cm, with the body's friction counting
-        // the cloth's tension, seed 3's flared skirts come to rest after 66-77 draping steps and its pencil
-        // skirts after 262-327: 120 sits in the gap. Seed 4: one flared skirt rests at 74, the pencil skirts
-        // at 279 and 493, two flared skirts not within 600.
+        // tools have flagged and clean garments to tell apart. At 5 cm (measured with the multigrid
+        // preconditioner, b80d4f2), seed 3's garments come to rest after 79, 80, 112 and 116 draping steps
+        // and one flared skirt not within 600; seed 4's after 52 and 87, and 142, 146 and 260: at 120 both
+        // seeds have both kinds.
         "sim": {"resolution_cm": 5.0, "fabric": "cotton_jersey", "max_steps": 120},
         "render": {"size": 48},
     });
