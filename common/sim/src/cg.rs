@@ -61,6 +61,19 @@ pub struct CgStats {
     pub converged: bool,
 }
 
+impl CgStats {
+    /// After `iterations` with r^T M^-1 r = `delta`, against `delta0` for the right-hand side.
+    fn after(iterations: usize, delta: f64, delta0: f64, tol: f64) -> Self {
+        let rel = (delta.max(0.0) / delta0).sqrt();
+        Self { iterations, relative_residual: rel, converged: delta <= tol * tol * delta0 && rel.is_finite() }
+    }
+
+    /// No iteration: the preconditioned right-hand side `delta0` is zero (solved) or not positive.
+    fn unsolvable(delta0: f64) -> Self {
+        Self { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 }
+    }
+}
+
 /// Solve A x = b for x, with `x` holding on entry the prescribed values in the constrained directions
 /// (z of BW98) and an initial guess elsewhere. `tol` is relative to the filtered, preconditioned |b|.
 #[allow(clippy::too_many_arguments)]
@@ -75,8 +88,12 @@ pub fn solve(
     preconditioner: Preconditioner,
 ) -> CgStats {
     match preconditioner {
-        Preconditioner::Ssor { omega, order } => return solve_ssor(a, p, order, b, filter, x, tol, max_iter, omega),
-        Preconditioner::Multigrid { order } => return solve_multigrid(a, p, order, b, filter, x, tol, max_iter),
+        Preconditioner::Ssor { omega, order } => {
+            return solve_ssor(&FilteredSystem::new(a, p, order, b, filter, x), x, tol, max_iter, omega)
+        }
+        Preconditioner::Multigrid { order } => {
+            return solve_multigrid(&FilteredSystem::new(a, p, order, b, filter, x), x, tol, max_iter)
+        }
         Preconditioner::BlockJacobi => {}
     }
     let n = b.len();
@@ -119,7 +136,7 @@ pub fn solve(
     let eps2 = tol * tol;
     let mut it = 0;
     if delta0 <= 0.0 || !delta0.is_finite() {
-        return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
+        return CgStats::unsolvable(delta0);
     }
     // Each iteration is three parallel passes over fixed chunks (partial sums added in chunk order, so the
     // result does not depend on the thread count); on small systems the cost of a pass is mostly its start.
@@ -163,8 +180,7 @@ pub fn solve(
         });
         it += 1;
     }
-    let rel = (delta.max(0.0) / delta0).sqrt();
-    CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+    CgStats::after(it, delta, delta0, tol)
 }
 
 /// The CG update of one iteration: x += alpha c, r -= alpha q, s = P r for the block-diagonal P (one 3x3
@@ -250,20 +266,8 @@ pub fn sweep_order(p: &BlockPattern) -> Vec<u32> {
 /// (Â = E + E^T - (2 D~ - D) + C), t + E^-1 (v + (C - 2 D~ + D) t) with t = E^-T v: one backward and one
 /// forward sweep, about the cost of one product with Â. The stopping rule is [`solve`]'s: r^T M^-1 r
 /// relative to b^T M^-1 b, M the preconditioner.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_ssor(
-    a: &BlockMatrix,
-    p: &BlockPattern,
-    order: &[u32],
-    b: &[Vec3],
-    filter: &Filter,
-    x: &mut [Vec3],
-    tol: f64,
-    max_iter: usize,
-    omega: f64,
-) -> CgStats {
-    let n = b.len();
-    let sys = FilteredSystem::new(a, p, order, b, filter, x);
+fn solve_ssor(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usize, omega: f64) -> CgStats {
+    let n = x.len();
     let (rhs, y0) = (&sys.rhs, &sys.y0);
     let (diag, start, split, blocks) = (&sys.a.diag, &sys.a.start, &sys.a.split, &sys.a.blocks);
     // D~, its inverse and K = 2 D~ - D.
@@ -319,7 +323,7 @@ pub fn solve_ssor(
     forward(rhs, &mut bh);
     let delta0 = sum_by(n, |k| bh[k].dot(dt[k] * bh[k]));
     if delta0 <= 0.0 || !delta0.is_finite() {
-        return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
+        return CgStats::unsolvable(delta0);
     }
     // ŷ = E^T y0, r = b̂ - B ŷ.
     let mut yh: Vec<Vec3> = (0..n)
@@ -354,14 +358,14 @@ pub fn solve_ssor(
     }
     let mut y = vec![Vec3::ZERO; n];
     backward(&yh, &mut y);
-    sys.solution(order, &y, x);
-    let rel = (delta.max(0.0) / delta0).sqrt();
-    CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+    sys.solution(&y, x);
+    CgStats::after(it, delta, delta0, tol)
 }
 
-/// The filtered system of [`solve_ssor`] and [`solve_multigrid`] in the sweep order: Â y = S (b - A z), with
-/// z = (I - S) x the prescribed part of the guess `x` and y0 = S x the rest.
-struct FilteredSystem {
+/// The filtered system of [`solve_ssor`] and [`solve_multigrid`] in the sweep order `order`: Â y = S (b - A z),
+/// with z = (I - S) x the prescribed part of the guess `x` and y0 = S x the rest.
+struct FilteredSystem<'a> {
+    order: &'a [u32],
     a: SweepMatrix,
     s: Vec<Option<Mat3>>,
     z: Vec<Vec3>,
@@ -369,8 +373,8 @@ struct FilteredSystem {
     y0: Vec<Vec3>,
 }
 
-impl FilteredSystem {
-    fn new(a: &BlockMatrix, p: &BlockPattern, order: &[u32], b: &[Vec3], filter: &Filter, x: &[Vec3]) -> Self {
+impl<'a> FilteredSystem<'a> {
+    fn new(a: &BlockMatrix, p: &BlockPattern, order: &'a [u32], b: &[Vec3], filter: &Filter, x: &[Vec3]) -> Self {
         let (am, s) = filtered_sweep_matrix(a, p, order, filter);
         let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
         let z: Vec<Vec3> = (0..x.len()).map(|i| x[i] - filtered(i, x[i])).collect();
@@ -378,12 +382,12 @@ impl FilteredSystem {
         a.mul(p, &z, &mut az);
         let rhs = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
         let y0 = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
-        Self { a: am, s, z, rhs, y0 }
+        Self { order, a: am, s, z, rhs, y0 }
     }
 
     /// x = z + S y, for y in the sweep order.
-    fn solution(&self, order: &[u32], y: &[Vec3], x: &mut [Vec3]) {
-        for (k, &i) in order.iter().enumerate() {
+    fn solution(&self, y: &[Vec3], x: &mut [Vec3]) {
+        for (k, &i) in self.order.iter().enumerate() {
             let i = i as usize;
             x[i] = self.z[i] + self.s[i].map_or(y[k], |si| si * y[k]);
         }
@@ -441,19 +445,8 @@ pub(crate) fn filtered_sweep_matrix(
 /// [`solve`] on the filtered system of [`solve_ssor`], preconditioned by an aggregation multigrid V-cycle
 /// ([`Multigrid`]) instead of SSOR: for stiff cloth, a fraction of SSOR's iterations at about twice the
 /// cost of each.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_multigrid(
-    a: &BlockMatrix,
-    p: &BlockPattern,
-    order: &[u32],
-    b: &[Vec3],
-    filter: &Filter,
-    x: &mut [Vec3],
-    tol: f64,
-    max_iter: usize,
-) -> CgStats {
-    let n = b.len();
-    let sys = FilteredSystem::new(a, p, order, b, filter, x);
+fn solve_multigrid(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usize) -> CgStats {
+    let n = x.len();
     let (am, rhs) = (&sys.a, &sys.rhs);
     let mut y = sys.y0.clone();
     let mg = Multigrid::new(am);
@@ -461,7 +454,7 @@ pub fn solve_multigrid(
     mg.apply(am, rhs, &mut mr);
     let delta0 = dot(rhs, &mr);
     if delta0 <= 0.0 || !delta0.is_finite() {
-        return CgStats { iterations: 0, relative_residual: 0.0, converged: delta0 == 0.0 };
+        return CgStats::unsolvable(delta0);
     }
     let mut q = vec![Vec3::ZERO; n];
     am.mul(&y, &mut q);
@@ -487,9 +480,8 @@ pub fn solve_multigrid(
         c.par_iter_mut().zip(mr.par_iter()).for_each(|(c, m)| *c = *m + *c * beta);
         it += 1;
     }
-    sys.solution(order, &y, x);
-    let rel = (delta.max(0.0) / delta0).sqrt();
-    CgStats { iterations: it, relative_residual: rel, converged: delta <= eps2 * delta0 && rel.is_finite() }
+    sys.solution(&y, x);
+    CgStats::after(it, delta, delta0, tol)
 }
 
 #[cfg(test)]

@@ -372,6 +372,16 @@ impl SimConfig {
         self.cg_tolerance / self.stiffness_factor()
     }
 
+    /// CG's preconditioner while draping: `multigrid`, else SSOR at `ssor_omega`, or block Jacobi for 0.
+    pub fn draping_preconditioner(&self) -> crate::step::StepPreconditioner {
+        use crate::step::StepPreconditioner as P;
+        match (self.multigrid, self.ssor_omega) {
+            (true, _) => P::Multigrid,
+            (false, omega) if omega > 0.0 => P::Ssor(omega),
+            _ => P::BlockJacobi,
+        }
+    }
+
     /// The plane (cm) an attached label is kept above (see `waist_level_cm`), if any.
     pub fn attachment_level(&self, attached: Attached) -> Option<f64> {
         match attached {

@@ -6,7 +6,9 @@ use crate::collider::Collider;
 use crate::config::SimConfig;
 use crate::math::Vec3;
 use crate::model::{Attached, Model, ModelError};
-use crate::step::{settle_contacts, step, MaterialParams, State, StepParams, StepReport, Workspace};
+use crate::step::{
+    settle_contacts, step, MaterialParams, State, StepParams, StepPreconditioner, StepReport, Workspace,
+};
 use gf_mesh::{Garment, WeldMap};
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -68,8 +70,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         max_speed: cfg.max_speed,
         cg_tolerance: cfg.draping_cg_tolerance(),
         cg_max_iterations: cfg.draping_cg_max_iterations(),
-        ssor_omega: cfg.ssor_omega,
-        multigrid: cfg.multigrid,
+        preconditioner: cfg.draping_preconditioner(),
         spring_stiffness: cfg.sewing_stiffness,
         spring_force_cap: cfg.sewing_force_cap,
         static_friction: gravity > 0.0,
@@ -139,8 +140,7 @@ pub fn drape_observed(
     p.max_speed = cfg.sewing_max_speed;
     p.cg_max_iterations = cfg.sewing_cg_max_iterations;
     p.cg_tolerance = cfg.cg_tolerance;
-    p.ssor_omega = 0.0;
-    p.multigrid = false;
+    p.preconditioner = StepPreconditioner::BlockJacobi;
     p.material.friction = 0.0;
     p.material.self_friction = 0.0;
     // Panels pulled together cross each other while sewing; edge repulsion would hold them crossed (see

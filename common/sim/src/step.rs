@@ -34,10 +34,8 @@ pub struct StepParams {
     pub max_speed: f64,
     pub cg_tolerance: f64,
     pub cg_max_iterations: usize,
-    /// SSOR's relaxation factor for CG's preconditioner (see [`crate::cg::solve_ssor`]); 0 = block Jacobi.
-    pub ssor_omega: f64,
-    /// Precondition by multigrid instead ([`crate::cg::solve_multigrid`]).
-    pub multigrid: bool,
+    /// CG's preconditioner.
+    pub preconditioner: StepPreconditioner,
     pub spring_stiffness: f64,
     pub spring_force_cap: f64,
     /// Contacts may stick (static friction); off while sewing, where panels must slide around the body.
@@ -54,6 +52,16 @@ pub struct StepParams {
     /// Per [`crate::model::Attached`] label, keep the model's nodes on those edges above a plane (see
     /// [`Attachment`]).
     pub attachments: [Option<Attachment>; Attached::ALL.len()],
+}
+
+/// CG's preconditioner for a step's solves, in the model's sweep order where it sweeps (see
+/// [`crate::cg::Preconditioner`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepPreconditioner {
+    BlockJacobi,
+    /// SSOR with this relaxation factor in (0, 2).
+    Ssor(f64),
+    Multigrid,
 }
 
 /// GarmentCodeData's attachments (GARMENTCODE.md 4): the nodes of a garment's edges with one label
@@ -367,12 +375,10 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             constrain(i, c, &mut filter, &mut dv);
         }
     }
-    let pre = if p.multigrid {
-        Preconditioner::Multigrid { order: &m.sweep_order }
-    } else if p.ssor_omega > 0.0 {
-        Preconditioner::Ssor { omega: p.ssor_omega, order: &m.sweep_order }
-    } else {
-        Preconditioner::BlockJacobi
+    let pre = match p.preconditioner {
+        StepPreconditioner::BlockJacobi => Preconditioner::BlockJacobi,
+        StepPreconditioner::Ssor(omega) => Preconditioner::Ssor { omega, order: &m.sweep_order },
+        StepPreconditioner::Multigrid => Preconditioner::Multigrid { order: &m.sweep_order },
     };
     let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
