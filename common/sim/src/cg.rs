@@ -50,7 +50,7 @@ pub enum Preconditioner<'a> {
     /// Symmetric successive over-relaxation with factor `omega` in (0, 2), sweeping in `order`
     /// ([`solve_ssor`], [`sweep_order`]).
     Ssor { omega: f64, order: &'a [u32] },
-    /// An aggregation multigrid V-cycle with Gauss-Seidel sweeps in `order` ([`solve_multigrid`]).
+    /// An aggregation multigrid K-cycle with Gauss-Seidel sweeps in `order` ([`solve_multigrid`]).
     Multigrid { order: &'a [u32] },
 }
 
@@ -65,7 +65,11 @@ impl CgStats {
     /// After `iterations` with r^T M^-1 r = `delta`, against `delta0` for the right-hand side.
     fn after(iterations: usize, delta: f64, delta0: f64, tol: f64) -> Self {
         let rel = (delta.max(0.0) / delta0).sqrt();
-        Self { iterations, relative_residual: rel, converged: delta <= tol * tol * delta0 && rel.is_finite() }
+        Self {
+            iterations,
+            relative_residual: rel,
+            converged: (0.0..=tol * tol * delta0).contains(&delta) && rel.is_finite(),
+        }
     }
 
     /// No iteration: the preconditioned right-hand side `delta0` is zero (solved) or not positive.
@@ -442,9 +446,10 @@ pub(crate) fn filtered_sweep_matrix(
     (SweepMatrix::from_rows(diag, rows), s)
 }
 
-/// [`solve`] on the filtered system of [`solve_ssor`], preconditioned by an aggregation multigrid V-cycle
-/// ([`Multigrid`]) instead of SSOR: for stiff cloth, a fraction of SSOR's iterations at about twice the
-/// cost of each.
+/// [`solve`] on the filtered system of [`solve_ssor`], preconditioned by an aggregation multigrid K-cycle
+/// ([`Multigrid`]) instead of SSOR: for stiff cloth, a fraction of SSOR's iterations at a few times the
+/// cost of each. Flexible CG (Notay 2000): the K-cycle is not a fixed linear operator, so beta is
+/// Polak-Ribiere's, r.(z - z_old) / r_old.z_old, which for a fixed preconditioner is the usual one.
 fn solve_multigrid(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usize) -> CgStats {
     let n = x.len();
     let (am, rhs) = (&sys.a, &sys.rhs);
@@ -461,6 +466,7 @@ fn solve_multigrid(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usi
     let mut r: Vec<Vec3> = (0..n).map(|k| rhs[k] - q[k]).collect();
     mg.apply(am, &r, &mut mr);
     let mut c = mr.clone();
+    let mut mr_old = vec![Vec3::ZERO; n];
     let mut delta = dot(&r, &mr);
     let eps2 = tol * tol;
     let mut it = 0;
@@ -473,10 +479,12 @@ fn solve_multigrid(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usi
         let alpha = delta / cq;
         y.par_iter_mut().zip(c.par_iter()).for_each(|(y, c)| *y += *c * alpha);
         r.par_iter_mut().zip(q.par_iter()).for_each(|(r, q)| *r -= *q * alpha);
+        std::mem::swap(&mut mr, &mut mr_old);
         mg.apply(am, &r, &mut mr);
         let old = delta;
         delta = dot(&r, &mr);
-        let beta = delta / old;
+        // Flexible (Polak-Ribiere) beta: the K-cycle is not a fixed linear operator.
+        let beta = (delta - dot(&r, &mr_old)) / old;
         c.par_iter_mut().zip(mr.par_iter()).for_each(|(c, m)| *c = *m + *c * beta);
         it += 1;
     }
@@ -624,12 +632,12 @@ pub(crate) mod tests {
 
     #[test]
     fn multigrid_solves_what_ssor_solves_in_fewer_iterations_on_any_thread_count() {
-        // 6400 nodes: four sweep ranges, three levels.
+        // 6400 nodes: four sweep ranges, three levels. 24 iterations against SSOR's 207 (45 with V-cycles).
         assert_better(
             80,
             |order| Preconditioner::Multigrid { order },
             |order| Preconditioner::Ssor { omega: 1.0, order },
-            3,
+            6,
         );
     }
 }

@@ -238,9 +238,10 @@ pub struct SimConfig {
     /// 14.6 with the same number clean (35). Over 1.5 it took more iterations than at 1. Sewing keeps block
     /// Jacobi: its solves stop at `sewing_cg_max_iterations` by design, and its behaviour was tuned there.
     pub ssor_omega: f64,
-    /// While draping, precondition CG by an aggregation multigrid V-cycle ([`crate::multigrid`]) instead
+    /// While draping, precondition CG by an aggregation multigrid cycle ([`crate::multigrid`]) instead
     /// of `ssor_omega`'s SSOR (still used when this is off). On woven cotton shirting (2000 N/m) a tee's
-    /// draping steps took 123 iterations instead of 588, and 0.14 s instead of 0.29 (two threads); over the
+    /// draping steps took 123 iterations instead of 588 with V-cycles (71 with today's K-cycles), and
+    /// 0.14 s instead of 0.29 (two threads; 0.12 s with K-cycles); with V-cycles, over the
     /// built-in templates at their defaults on a woman and a man, the drapes took 142 s instead of 203,
     /// all clean both ways. Sewing keeps block Jacobi (multigrid there converged its solves in 40-80
     /// iterations, which took longer than Jacobi's capped 100, with as many steps).
