@@ -415,12 +415,12 @@ pub(crate) fn filtered_sweep_matrix(
     for (k, &i) in order.iter().enumerate() {
         pos[i as usize] = k as u32;
     }
-    let mut diag = Vec::with_capacity(n);
-    let rows: Vec<Vec<(u32, Mat3)>> = order
-        .iter()
+    let (diag, rows): (Vec<Mat3>, Vec<Vec<(u32, Mat3)>>) = order
+        .par_iter()
         .map(|&i| {
             let i = i as usize;
             let mut row = Vec::with_capacity(p.row_start[i + 1] - p.row_start[i]);
+            let mut diag = Mat3::ZERO;
             for kk in p.row_start[i]..p.row_start[i + 1] {
                 let c = p.cols[kk] as usize;
                 let mut blk = a.blocks[kk];
@@ -429,7 +429,7 @@ pub(crate) fn filtered_sweep_matrix(
                         let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
                         blk = si * blk * si + (Mat3::IDENTITY - si) * scale;
                     }
-                    diag.push(blk);
+                    diag = blk;
                     continue;
                 }
                 if let Some(si) = s[i] {
@@ -440,9 +440,9 @@ pub(crate) fn filtered_sweep_matrix(
                 }
                 row.push((pos[c], blk));
             }
-            row
+            (diag, row)
         })
-        .collect();
+        .unzip();
     (SweepMatrix::from_rows(diag, rows), s)
 }
 

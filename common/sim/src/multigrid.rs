@@ -45,23 +45,29 @@ pub struct SweepMatrix {
 
 impl SweepMatrix {
     /// From rows already in sweep order: per row, its diagonal block and its off-diagonal (column, block)s.
-    pub fn from_rows(diag: Vec<Mat3>, rows: impl IntoIterator<Item = Vec<(u32, Mat3)>>) -> Self {
+    pub fn from_rows(diag: Vec<Mat3>, mut rows: Vec<Vec<(u32, Mat3)>>) -> Self {
         let n = diag.len();
+        // Per row, sorted into lower / upper / other ranges; its number of lower and upper blocks.
+        let counts: Vec<[usize; 2]> = rows
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, row)| {
+                let range = k / SWEEP_CHUNK;
+                let kind = |c: u32| if c as usize / SWEEP_CHUNK != range { 2u8 } else { u8::from(c as usize > k) };
+                row.sort_by_key(|&(c, _)| (kind(c), c));
+                [row.iter().filter(|r| kind(r.0) == 0).count(), row.iter().filter(|r| kind(r.0) == 1).count()]
+            })
+            .collect();
         let mut start = Vec::with_capacity(n + 1);
         let mut split = Vec::with_capacity(n);
-        let mut blocks = Vec::new();
-        for (k, mut row) in rows.into_iter().enumerate() {
-            let range = k / SWEEP_CHUNK;
-            let kind = |c: u32| if c as usize / SWEEP_CHUNK != range { 2u8 } else { u8::from(c as usize > k) };
-            row.sort_by_key(|&(c, _)| (kind(c), c));
+        let mut blocks = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+        for (row, [lower, upper]) in rows.iter().zip(counts) {
             start.push(blocks.len());
-            let lower = row.iter().filter(|r| kind(r.0) == 0).count();
-            let upper = row.iter().filter(|r| kind(r.0) == 1).count();
             split.push([blocks.len() + lower, blocks.len() + lower + upper]);
             blocks.extend(row.iter().map(|&(c, b)| (b, c)));
         }
         start.push(blocks.len());
-        let diag_inv = diag.iter().map(|d| safe_inverse(*d)).collect();
+        let diag_inv = diag.par_iter().map(|d| safe_inverse(*d)).collect();
         Self { diag, diag_inv, start, split, blocks }
     }
 
