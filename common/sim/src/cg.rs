@@ -101,18 +101,7 @@ pub fn solve(
         Preconditioner::BlockJacobi => {}
     }
     let n = b.len();
-    let precond: Vec<Mat3> = a
-        .diagonal(p)
-        .iter()
-        .map(|d| {
-            let det = d.determinant();
-            if det.abs() > 1e-300 {
-                d.inverse()
-            } else {
-                Mat3::IDENTITY
-            }
-        })
-        .collect();
+    let precond: Vec<Mat3> = a.diagonal(p).iter().map(|d| safe_inverse(*d)).collect();
     let pre = |r: &[Vec3], out: &mut [Vec3]| {
         out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, os)| {
             for (k, o) in os.iter_mut().enumerate() {

@@ -421,18 +421,21 @@ fn galerkin(a: &SweepMatrix, aggregate: &[u32], nc: usize) -> SweepMatrix {
             }
         }
     }
-    let merged = rows.into_iter().map(|mut row| {
-        row.sort_by_key(|&(c, _)| c); // stable: equal columns keep their order
-        let mut out: Vec<(u32, Mat3)> = Vec::with_capacity(row.len());
-        for (c, b) in row {
-            match out.last_mut() {
-                Some(last) if last.0 == c => last.1 += b,
-                _ => out.push((c, b)),
+    let merged = rows
+        .into_iter()
+        .map(|mut row| {
+            row.sort_by_key(|&(c, _)| c); // stable: equal columns keep their order
+            let mut out: Vec<(u32, Mat3)> = Vec::with_capacity(row.len());
+            for (c, b) in row {
+                match out.last_mut() {
+                    Some(last) if last.0 == c => last.1 += b,
+                    _ => out.push((c, b)),
+                }
             }
-        }
-        out
-    });
-    SweepMatrix::from_rows(diag, merged.collect::<Vec<_>>())
+            out
+        })
+        .collect();
+    SweepMatrix::from_rows(diag, merged)
 }
 
 /// The dense lower Cholesky factor of a small level (3n x 3n, row-major); a pivot that is not positive
@@ -485,10 +488,6 @@ mod tests {
 
     fn wave(n: usize, phase: f64) -> Vec<Vec3> {
         (0..n).map(|i| Vec3::new((i as f64 * 0.13 + phase).sin(), (i as f64 * 0.071).cos(), phase)).collect()
-    }
-
-    fn dot(a: &[Vec3], b: &[Vec3]) -> f64 {
-        a.iter().zip(b).map(|(a, b)| a.dot(*b)).sum()
     }
 
     #[test]

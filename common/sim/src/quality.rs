@@ -2,6 +2,7 @@
 //! is a named flag with the value that tripped it, recorded as data.
 
 use crate::body_collider::MeshCollider;
+use crate::collider::Collider;
 use crate::config::{SimConfig, Thresholds, SLID_BELOW_BODY_CM};
 use crate::drape::Drape;
 use crate::math::Vec3;
@@ -178,9 +179,7 @@ pub fn check(
         fail(f.reason, f.measure, f.value, f.threshold);
     }
     let body_low = body.bvh().mesh().positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-    if let Some(f) =
-        slid_off(&d.start_positions, &d.positions, &tris, crate::collider::Collider::floor(body), body_low, th, &mut m)
-    {
+    if let Some(f) = slid_off(&d.start_positions, &d.positions, &tris, body.floor(), body_low, th, &mut m) {
         fail(f.reason, f.measure, f.value, f.threshold);
     }
     (m, fails)

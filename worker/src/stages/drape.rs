@@ -10,6 +10,7 @@ use gf_mesh::obj::{garment_obj, segmentation_text, vertex_normals};
 use gf_mesh::AssemblyOptions;
 use gf_pattern::intersect::first_self_intersecting_panel;
 use gf_sim::body_collider::MeshCollider;
+use gf_sim::collider::Collider;
 use gf_sim::config::SimConfig;
 use gf_sim::fabric::FabricRecord;
 use gf_sim::quality::{check, Failure};
@@ -123,7 +124,7 @@ pub fn drape_file_observed(
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| StageError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
-    if let Some(floor) = gf_sim::collider::Collider::floor(&collider) {
+    if let Some(floor) = collider.floor() {
         let lowest = g.positions.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
         if lowest < floor {
             tracing::warn!(
