@@ -10,6 +10,7 @@
 //! A *vertex* belongs to exactly one panel and has a 2D material coordinate; a *node* is a 3D point that
 //! may be shared by several vertices once seams are welded. Units are centimetres.
 
+pub mod embed;
 pub mod flatten;
 pub mod garment;
 pub mod obj;
@@ -17,6 +18,7 @@ pub mod panel_mesh;
 pub mod quality;
 pub mod weld;
 
+pub use embed::Embedding;
 pub use garment::{assemble, AssemblyOptions, Garment, PanelMesh, Seam, DEFAULT_MAX_NODES, DEFAULT_RESOLUTION_CM};
 pub use weld::WeldMap;
 

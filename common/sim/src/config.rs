@@ -125,6 +125,11 @@ pub struct SimConfig {
     pub gravity: f64,
     /// Steps with gravity off while seams are pulled together.
     pub max_sewing_steps: usize,
+    /// Mesh resolution (cm) to sew on, when coarser than `resolution_cm` (0 = sew on the garment's own
+    /// mesh): the garment is also meshed at this resolution, sewn there, and takes the coarse mesh's sewn
+    /// shape (each vertex at its point of a coarse triangle, by pattern coordinates) to drape at its own.
+    /// A sewing step on a mesh twice as coarse costs about a third.
+    pub sewing_resolution_cm: f64,
     /// Sewing ends when every pair is closer than this (cm), or when the largest gap stops shrinking.
     pub sewing_close_cm: f64,
     /// Pairs closer than this when sewing ends are welded (snapped to their midpoint); farther ones keep
@@ -295,6 +300,7 @@ impl Default for SimConfig {
             time_step: 1.0 / 30.0,
             gravity: 980.0,
             max_sewing_steps: 200,
+            sewing_resolution_cm: 2.5,
             sewing_close_cm: 0.15,
             weld_max_gap_cm: 100.0,
             sewing_stiffness: 0.4,
@@ -545,6 +551,7 @@ impl SimConfig {
             ("attachment_s", self.attachment_s),
             ("attachment_stiffness", self.attachment_stiffness),
             ("attachment_reach_cm", self.attachment_reach_cm),
+            ("sewing_resolution_cm", self.sewing_resolution_cm),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -1,6 +1,7 @@
 //! The whole drape of one garment: sewing with gravity off (capped springs pull stitched pairs together),
 //! welding of the pairs into shared nodes, then draping under gravity until the static rule holds or a
-//! budget runs out. Problems are recorded in the result, never raised.
+//! budget runs out. Problems are recorded in the result, never raised. Sewing may run on a coarser mesh
+//! of the same spec ([`CoarseSewing`]), whose sewn shape the garment's own mesh then takes for the drape.
 
 use crate::collider::Collider;
 use crate::config::SimConfig;
@@ -9,7 +10,7 @@ use crate::model::{Attached, Model, ModelError};
 use crate::step::{
     settle_contacts, step, MaterialParams, State, StepParams, StepPreconditioner, StepReport, Workspace,
 };
-use gf_mesh::{Garment, WeldMap};
+use gf_mesh::{Embedding, Garment, WeldMap};
 use std::ops::ControlFlow;
 use std::time::Instant;
 
@@ -17,6 +18,8 @@ use std::time::Instant;
 #[derive(Debug, Clone, Default)]
 pub struct DrapeLog {
     pub sewing_steps: usize,
+    /// Mesh resolution (cm) sewing ran on: the garment's own, or its coarse mesh's ([`CoarseSewing`]).
+    pub sewing_resolution_cm: f64,
     pub steps: usize,
     /// Largest distance (cm) between the two vertices of a sewn pair when sewing ended (they are welded then,
     /// whatever it is).
@@ -113,27 +116,54 @@ impl Progress {
     }
 }
 
+/// A coarser mesh of the garment's spec to sew on (see `SimConfig::sewing_resolution_cm`): placed like the
+/// garment, and where the garment's vertices lie in its triangles.
+#[derive(Debug, Clone, Copy)]
+pub struct CoarseSewing<'a> {
+    pub garment: &'a Garment,
+    pub embedding: &'a Embedding,
+    pub resolution_cm: f64,
+}
+
 /// Sew, weld and drape `garment` around `collider`.
 pub fn drape(garment: &Garment, collider: &dyn Collider, cfg: &SimConfig) -> Result<Drape, ModelError> {
-    drape_observed(garment, collider, cfg, &mut |_| ControlFlow::Continue(()))
+    drape_observed(garment, None, collider, cfg, &mut |_| ControlFlow::Continue(()))
+}
+
+/// Seam vertex pairs of a garment, all seams in order.
+fn seam_pairs(garment: &Garment) -> Vec<[u32; 2]> {
+    garment.seams.iter().flat_map(|s| s.pairs.iter().copied()).collect()
 }
 
 /// [`drape`] with an observer called after every step; when it answers `Break`, the drape stops there with
-/// `log.cancelled` set.
+/// `log.cancelled` set. With `coarse`, sewing runs on the coarse mesh and the garment starts draping in the
+/// coarse mesh's sewn shape.
 pub fn drape_observed(
     garment: &Garment,
+    coarse: Option<CoarseSewing>,
     collider: &dyn Collider,
     cfg: &SimConfig,
     observer: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<Drape, ModelError> {
     let start = Instant::now();
     let mut log = DrapeLog::default();
-    let pairs: Vec<[u32; 2]> = garment.seams.iter().flat_map(|s| s.pairs.iter().copied()).collect();
+    let pairs = seam_pairs(garment);
 
     // Phase A: sewing, one node per vertex, gravity off.
-    let unwelded = WeldMap::identity(garment.uv.len());
-    let sew = Model::new(garment, &unwelded, pairs.clone(), cfg.material.density)?;
-    let mut state = State { x: garment.positions.clone(), v: vec![Vec3::ZERO; sew.n] };
+    let model_of = |g: &Garment| {
+        let pairs = seam_pairs(g);
+        Model::new(g, &WeldMap::identity(g.uv.len()), pairs.clone(), cfg.material.density).map(|m| (m, pairs))
+    };
+    // A coarse mesh that makes no model (a sliver triangle) leaves sewing to the garment's own mesh, whose
+    // error, if it has one too, names a triangle of the garment.
+    let coarse_model = coarse.and_then(|c| model_of(c.garment).ok().map(|m| (c, m)));
+    let coarse = coarse_model.as_ref().map(|(c, _)| *c);
+    let (sewn, sewing_resolution, (sew, sew_pairs)) = match coarse_model {
+        Some((c, model)) => (c.garment, c.resolution_cm, model),
+        None => (garment, cfg.resolution_cm, model_of(garment)?),
+    };
+    log.sewing_resolution_cm = sewing_resolution;
+    let mut state = State { x: sewn.positions.clone(), v: vec![Vec3::ZERO; sew.n] };
     let mut ws = Workspace::new(&sew);
     let mut p = params(cfg, 0.0);
     p.material.stiffness_damping *= cfg.sewing_damping_factor;
@@ -155,9 +185,12 @@ pub fn drape_observed(
     let membrane = p.material.membrane;
     let mut softness = cfg.sewing_softening;
     p.material.membrane = membrane.softened(softness);
-    let gap = |x: &[Vec3]| pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max);
+    let gap_of = |pairs: &[[u32; 2]], x: &[Vec3]| {
+        pairs.iter().map(|&[a, b]| (x[a as usize] - x[b as usize]).length()).fold(0.0, f64::max)
+    };
+    let gap = |x: &[Vec3]| gap_of(&sew_pairs, x);
     let (mut best_gap, mut best_step, mut pull) = (f64::INFINITY, 0, 1.0);
-    while log.sewing_steps < cfg.max_sewing_steps && !pairs.is_empty() {
+    while log.sewing_steps < cfg.max_sewing_steps && !sew_pairs.is_empty() {
         let r = step(&sew, &mut state, collider, &p, &mut ws);
         log.sewing_steps += 1;
         log.record(&r);
@@ -179,7 +212,7 @@ pub fn drape_observed(
         // the gap is under an edge length (the weld then moves each side by less than half an edge), after 20
         // farther apart (slow progress still pays there).
         let stalled = log.sewing_steps - best_step;
-        let patience = if g < cfg.resolution_cm { cfg.sewing_stall_steps } else { 2 * cfg.sewing_stall_steps };
+        let patience = if g < sewing_resolution { cfg.sewing_stall_steps } else { 2 * cfg.sewing_stall_steps };
         if g < best_gap * 0.97 {
             best_gap = g;
             best_step = log.sewing_steps;
@@ -209,14 +242,19 @@ pub fn drape_observed(
     }
     log.sewing_gap_cm = gap(&state.x);
     if tracing::enabled!(tracing::Level::DEBUG) {
-        log_widest_seams(garment, &state.x);
+        log_widest_seams(sewn, &state.x);
     }
+    let sewn_x = match coarse {
+        Some(c) => c.embedding.positions(c.garment, &state.x),
+        None => state.x,
+    };
     // Phase B: gravity on. Pairs that closed are welded into shared nodes; the others keep their springs and
     // are welded as soon as they close (the model is rebuilt then).
     let n_vertices = garment.uv.len();
-    let mut vx = state.x; // per-vertex positions and velocities carried across rebuilds
-                          // Draping starts from rest: the sewing pull's momentum is not physical.
-    let mut vv = vec![Vec3::ZERO; state.v.len()];
+    // Per-vertex positions and velocities carried across rebuilds. Draping starts from rest: the sewing
+    // pull's momentum is not physical.
+    let mut vx = sewn_x;
+    let mut vv = vec![Vec3::ZERO; n_vertices];
     let close = cfg.weld_max_gap_cm.max(cfg.sewing_close_cm);
     let mut welded: Vec<bool> =
         pairs.iter().map(|&[a, b]| (vx[a as usize] - vx[b as usize]).length() < close).collect();
@@ -318,7 +356,7 @@ pub fn drape_observed(
             tracing::debug!(a, b, gap = (pa - pb).length(), ?pa, ?pb, start_a = ?garment.positions[a as usize], "open seam pair");
         }
     }
-    log.seam_max_gap_cm = gap(&vx);
+    log.seam_max_gap_cm = gap_of(&pairs, &vx);
     log.seam_open_pairs =
         pairs.iter().filter(|&&[a, b]| (vx[a as usize] - vx[b as usize]).length() > cfg.thresholds.seam_gap_cm).count();
     let weld = WeldMap::from_seams(garment);

@@ -87,8 +87,8 @@ fn a_square_cloth_settles_on_a_sphere_without_penetrating() {
 }
 
 /// Two vertical panels 20 cm square, 6 cm apart and facing each other, stitched along their two vertical
-/// edges (a tube of 40 cm round), meshed at 2 cm.
-fn tube() -> Garment {
+/// edges (a tube of 40 cm round), meshed at `resolution` cm.
+fn tube(resolution: f64) -> Garment {
     let text = r#"{"pattern": {"panels": {
         "front": {"vertices": [[-10, 0], [10, 0], [10, 20], [-10, 20]],
                   "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
@@ -100,17 +100,53 @@ fn tube() -> Garment {
                      [{"panel": "front", "edge": 3}, {"panel": "back", "edge": 1}]]},
         "properties": {"units_in_meter": 100, "normalized_edge_loops": true}}"#;
     let (spec, _) = gf_pattern::load_spec_str(text).unwrap();
-    assemble(&spec, &AssemblyOptions { resolution_cm: 2.0, ..Default::default() }).unwrap()
+    assemble(&spec, &AssemblyOptions { resolution_cm: resolution, ..Default::default() }).unwrap()
 }
 
 #[test]
 fn stitched_pairs_close_and_weld() {
-    let g = tube();
+    let g = tube(2.0);
     let cfg = SimConfig { gravity: 0.0, max_steps: 5, min_steps: 0, ..SimConfig::default() };
     let d = drape(&g, &NoCollider, &cfg).unwrap();
     assert!(d.log.seam_max_gap_cm < cfg.sewing_close_cm, "{:?}", d.log);
     assert_eq!(d.log.seam_open_pairs, 0);
     assert_eq!(d.weld.node_count, g.uv.len() - g.seam_pair_count());
+}
+
+#[test]
+fn a_tube_sewn_on_a_coarse_mesh_closes_and_welds_at_its_own() {
+    let (g, coarse) = (tube(1.0), tube(2.0));
+    let embedding = gf_mesh::Embedding::new(&g, &coarse).unwrap();
+    let sewing = crate::drape::CoarseSewing { garment: &coarse, embedding: &embedding, resolution_cm: 2.0 };
+    let cfg = SimConfig { gravity: 0.0, max_steps: 5, min_steps: 0, ..SimConfig::default() };
+    let run = |t: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| {
+            crate::drape::drape_observed(&g, Some(sewing), &NoCollider, &cfg, &mut |_| {
+                std::ops::ControlFlow::Continue(())
+            })
+            .unwrap()
+        })
+    };
+    let d = run(2);
+    // Sewing ran on the coarse mesh: as many steps as the coarse tube takes on its own.
+    let alone = drape(&coarse, &NoCollider, &cfg).unwrap();
+    assert_eq!(d.log.sewing_steps, alone.log.sewing_steps);
+    assert_eq!(d.log.sewing_gap_cm, alone.log.sewing_gap_cm);
+    assert_eq!(d.log.sewing_resolution_cm, 2.0);
+    // The garment's own pairs met where the coarse seams closed, and were welded.
+    assert_eq!(d.log.seam_open_pairs, 0, "{:?}", d.log);
+    assert_eq!(d.weld.node_count, g.uv.len() - g.seam_pair_count());
+    // The tube keeps its size (40 cm round, 20 cm tall): the fine mesh took the coarse mesh's shape.
+    let (lo, hi) = d
+        .positions
+        .iter()
+        .fold((Vec3::splat(f64::INFINITY), Vec3::splat(f64::NEG_INFINITY)), |(l, h), p| (l.min(*p), h.max(*p)));
+    assert!((hi.y - lo.y - 20.0).abs() < 1.0, "height {}", hi.y - lo.y);
+    assert!(hi.x - lo.x > 8.0 && hi.x - lo.x < 20.5, "width {}", hi.x - lo.x);
+    let one = run(1);
+    for (p, q) in d.positions.iter().zip(&one.positions) {
+        assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits));
+    }
 }
 
 #[test]
@@ -341,7 +377,7 @@ impl Collider for Cylinder {
 /// friction counts the tension up to a stretch of `tension_max_stretch`
 /// (`SimConfig::tension_friction_max_stretch`).
 fn tube_slide_on_a_cylinder(girth: f64, tension_max_stretch: f64) -> f64 {
-    let g = tube();
+    let g = tube(2.0);
     let mut cfg = SimConfig { tension_friction_max_stretch: tension_max_stretch, ..SimConfig::default() };
     cfg.material = crate::fabric::preset("stretch_knit").unwrap().apply(&cfg.material);
     let cylinder = Cylinder { radius: girth / std::f64::consts::TAU };

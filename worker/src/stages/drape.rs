@@ -121,6 +121,25 @@ pub fn drape_file_observed(
     };
     let mut g = assemble_spec(spec_path, &spec, &opts)?;
     body.place(&mut g);
+    // Sewing on a coarser mesh of the same spec (see `SimConfig::sewing_resolution_cm`).
+    let coarse = if cfg.sewing_resolution_cm > cfg.resolution_cm {
+        let mut c = assemble_spec(
+            spec_path,
+            &spec,
+            &AssemblyOptions { resolution_cm: cfg.sewing_resolution_cm, ..opts.clone() },
+        )?;
+        body.place(&mut c);
+        let e =
+            gf_mesh::Embedding::new(&g, &c).map_err(|e| StageError::input(format!("{}: {e}", spec_path.display())))?;
+        Some((c, e))
+    } else {
+        None
+    };
+    let coarse = coarse.as_ref().map(|(garment, embedding)| gf_sim::drape::CoarseSewing {
+        garment,
+        embedding,
+        resolution_cm: cfg.sewing_resolution_cm,
+    });
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| StageError::input(format!("{}: {e}", body.name)))?;
     let collider = if cfg.floor { collider.with_floor() } else { collider };
@@ -148,7 +167,7 @@ pub fn drape_file_observed(
         );
         progress(p)
     };
-    let d = gf_sim::drape::drape_observed(&g, &collider, cfg, &mut observe).map_err(|e| {
+    let d = gf_sim::drape::drape_observed(&g, coarse, &collider, cfg, &mut observe).map_err(|e| {
         let gf_sim::model::ModelError::DegenerateTriangle(t) = e;
         let panel = g.panels.iter().find(|p| (p.first_triangle..p.first_triangle + p.triangle_count).contains(&t));
         let panel = panel.map_or("?", |p| p.name.as_str());
@@ -178,6 +197,7 @@ pub fn drape_file_observed(
         "triangles": g.triangles.len(),
         "steps": l.steps,
         "sewing_steps": l.sewing_steps,
+        "sewing_resolution_cm": l.sewing_resolution_cm,
         "reached_static": l.reached_static,
         "final_kinetic_energy": l.final_kinetic_energy,
         "final_moving_fraction": l.final_moving_fraction,
