@@ -49,8 +49,35 @@ fn build(m: &BodyMeasurements) -> BodyMesh {
     let b = *field.bbox();
     let grid = Grid::sample(&field, b.lo, b.hi, GRID_STEP_CM);
     let (mut positions, triangles) = polygonise(&grid);
+    let raw = positions.clone();
     relax(&field, &mut positions, &triangles, RELAX_ROUNDS);
+    untangle(&mut positions, &raw, &triangles);
     in_first_use_order(&positions, triangles)
+}
+
+/// Rounds of [`untangle`]: each one puts back the vertices of the triangles still crossing.
+const UNTANGLE_ROUNDS: usize = 4;
+
+/// Puts the vertices of triangles that cross each other after relaxing back where marching cubes put them:
+/// at a thin part the grid barely resolves (a hand's blunt tip at some grid phases), projecting onto the
+/// surface can carry a vertex through the other side (a man of 189 cm with 72 cm arms had 6 crossing pairs
+/// at a fingertip). Marching cubes' own surface does not cross itself.
+fn untangle(positions: &mut [[f64; 3]], raw: &[[f64; 3]], triangles: &[[u32; 3]]) {
+    for _ in 0..UNTANGLE_ROUNDS {
+        let mesh = BodyMesh {
+            positions: positions.iter().map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)).collect(),
+            triangles: triangles.to_vec(),
+        };
+        let pairs = crate::self_intersection::intersecting_pairs(&mesh, usize::MAX);
+        if pairs.is_empty() {
+            return;
+        }
+        for (a, b) in pairs {
+            for v in triangles[a as usize].iter().chain(&triangles[b as usize]) {
+                positions[*v as usize] = raw[*v as usize];
+            }
+        }
+    }
 }
 
 /// Numbers vertices in the order triangles first use them, the order an OBJ reader (tobj) gives back, so a

@@ -74,6 +74,22 @@ fn shoulders_and_arms_measure_as_asked() {
 }
 
 #[test]
+fn a_tall_narrow_man_with_long_arms_has_no_crossing_triangles_at_the_hands() {
+    // Found by the property test below: relaxing the mesh carried fingertip vertices through the tip.
+    let m = BodyMeasurements {
+        sex: Sex::Male,
+        height_cm: 188.78906644983346,
+        bust_cm: 83.98987508151555,
+        waist_cm: 76.12548937192624,
+        hips_cm: 100.21767828217435,
+        shoulder_width_cm: 45.786208170288994,
+        arm_length_cm: 72.0308365187951,
+        inseam_cm: 91.75661603610617,
+    };
+    check_measures_as_asked("tall narrow man", &m);
+}
+
+#[test]
 fn implausible_measurements_are_refused_by_name() {
     let d = BodyMeasurements::default();
     let e = generate(&BodyMeasurements { bust_cm: f64::INFINITY, ..d }).unwrap_err();
