@@ -128,8 +128,9 @@ pub struct SimConfig {
     /// Mesh resolution (cm) to sew on, when coarser than `resolution_cm` (0 = sew on the garment's own
     /// mesh): the garment is also meshed at this resolution, sewn there, and takes the coarse mesh's sewn
     /// shape (each vertex at its point of a coarse triangle, by pattern coordinates) to drape at its own.
-    /// A sewing step on a mesh twice as coarse costs about a third.
-    pub sewing_resolution_cm: f64,
+    /// A sewing step on a mesh twice as coarse costs about a third. Unset: see
+    /// [`SimConfig::sewing_resolution`].
+    pub sewing_resolution_cm: Option<f64>,
     /// Sewing ends when every pair is closer than this (cm), or when the largest gap stops shrinking.
     pub sewing_close_cm: f64,
     /// Pairs closer than this when sewing ends are welded (snapped to their midpoint); farther ones keep
@@ -293,6 +294,9 @@ pub struct SimConfig {
     pub thresholds: Thresholds,
 }
 
+/// Default mesh resolution (cm) sewing runs on for 2021 specs (see [`SimConfig::sewing_resolution`]).
+pub const SEWING_RESOLUTION_CM: f64 = 2.5;
+
 impl Default for SimConfig {
     fn default() -> Self {
         Self {
@@ -300,7 +304,7 @@ impl Default for SimConfig {
             time_step: 1.0 / 30.0,
             gravity: 980.0,
             max_sewing_steps: 200,
-            sewing_resolution_cm: 2.5,
+            sewing_resolution_cm: None,
             sewing_close_cm: 0.15,
             weld_max_gap_cm: 100.0,
             sewing_stiffness: 0.4,
@@ -377,6 +381,17 @@ impl SimConfig {
     /// speed on 4-5 % of its nodes for 200 steps at 1e-3 and came to rest in 20 steps at 1e-4.
     pub fn draping_cg_tolerance(&self) -> f64 {
         self.cg_tolerance / self.stiffness_factor()
+    }
+
+    /// The mesh resolution (cm) sewing runs on, for a spec in GarmentCode's format or the 2021 one:
+    /// `sewing_resolution_cm` if set, else [`SEWING_RESOLUTION_CM`] for 2021 specs and the garment's own
+    /// resolution for GarmentCode's. On the built-in templates in all six fabrics, on a woman and a man,
+    /// sewing at 2.5 cm took the median drape from 6.6-11.9 s to 5.0-11.3 s, all defaults clean and 142 of
+    /// 144 random designs (144 before); on GarmentCode's 29 designs (jersey) it left 24 clean, not 27:
+    /// their narrow bands and cuffs, sewn coarse, crossed themselves.
+    pub fn sewing_resolution(&self, garmentcode: bool) -> f64 {
+        let coarse = self.sewing_resolution_cm.unwrap_or(if garmentcode { 0.0 } else { SEWING_RESOLUTION_CM });
+        coarse.max(self.resolution_cm)
     }
 
     /// CG's preconditioner while draping: `multigrid`, else SSOR at `ssor_omega`, or block Jacobi for 0.
@@ -551,7 +566,7 @@ impl SimConfig {
             ("attachment_s", self.attachment_s),
             ("attachment_stiffness", self.attachment_stiffness),
             ("attachment_reach_cm", self.attachment_reach_cm),
-            ("sewing_resolution_cm", self.sewing_resolution_cm),
+            ("sewing_resolution_cm", self.sewing_resolution_cm.unwrap_or(0.0)),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

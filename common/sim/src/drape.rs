@@ -244,10 +244,16 @@ pub fn drape_observed(
     if tracing::enabled!(tracing::Level::DEBUG) {
         log_widest_seams(sewn, &state.x);
     }
+    if tracing::enabled!(tracing::Level::DEBUG) {
+        tracing::debug!(hits = self_hits(sewn, &state.x), "self hits when sewing ends");
+    }
     let sewn_x = match coarse {
         Some(c) => c.embedding.positions(c.garment, &state.x),
         None => state.x,
     };
+    if coarse.is_some() && tracing::enabled!(tracing::Level::DEBUG) {
+        tracing::debug!(hits = self_hits(garment, &sewn_x), "self hits of the garment's mesh in the coarse shape");
+    }
     // Phase B: gravity on. Pairs that closed are welded into shared nodes; the others keep their springs and
     // are welded as soon as they close (the model is rebuilt then).
     let n_vertices = garment.uv.len();
@@ -381,6 +387,12 @@ fn log_moving_panels(garment: &Garment, x: &[Vec3], v: &[Vec3], speed: f64) {
         let max = moving.iter().map(|&i| v[i].length()).fold(0.0, f64::max);
         tracing::debug!(panel = %panel.name, moving = moving.len(), ?centre, mean, max, "still moving");
     }
+}
+
+/// Cloth edges crossing the cloth (for debug logs).
+fn self_hits(g: &Garment, x: &[Vec3]) -> usize {
+    let Ok(bvh) = gf_geom::Bvh::from_slices(x, &g.triangles) else { return 0 };
+    gf_geom::self_intersection_hits(&bvh, &gf_geom::unique_edges(&g.triangles)).map_or(0, |h| h.hits)
 }
 
 /// Debug log of the seams (by their panels) left widest open when sewing ends.

@@ -121,13 +121,11 @@ pub fn drape_file_observed(
     };
     let mut g = assemble_spec(spec_path, &spec, &opts)?;
     body.place(&mut g);
-    // Sewing on a coarser mesh of the same spec (see `SimConfig::sewing_resolution_cm`).
-    let coarse = if cfg.sewing_resolution_cm > cfg.resolution_cm {
-        let mut c = assemble_spec(
-            spec_path,
-            &spec,
-            &AssemblyOptions { resolution_cm: cfg.sewing_resolution_cm, ..opts.clone() },
-        )?;
+    // Sewing on a coarser mesh of the same spec (see `SimConfig::sewing_resolution`).
+    let sewing_resolution = cfg.sewing_resolution(spec.format == gf_pattern::Format::GarmentCode);
+    let coarse = if sewing_resolution > cfg.resolution_cm {
+        let mut c =
+            assemble_spec(spec_path, &spec, &AssemblyOptions { resolution_cm: sewing_resolution, ..opts.clone() })?;
         body.place(&mut c);
         let e =
             gf_mesh::Embedding::new(&g, &c).map_err(|e| StageError::input(format!("{}: {e}", spec_path.display())))?;
@@ -138,7 +136,7 @@ pub fn drape_file_observed(
     let coarse = coarse.as_ref().map(|(garment, embedding)| gf_sim::drape::CoarseSewing {
         garment,
         embedding,
-        resolution_cm: cfg.sewing_resolution_cm,
+        resolution_cm: sewing_resolution,
     });
     let collider = MeshCollider::new(&body.positions, &body.triangles)
         .map_err(|e| StageError::input(format!("{}: {e}", body.name)))?;
