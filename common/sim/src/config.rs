@@ -604,3 +604,22 @@ impl SimConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sewing_resolution_follows_the_format_unless_set_and_bad_values_are_named() {
+        let cfg = SimConfig::default();
+        assert_eq!(cfg.sewing_resolution(false), SEWING_RESOLUTION_CM);
+        assert_eq!(cfg.sewing_resolution(true), cfg.resolution_cm);
+        let set = SimConfig::from_json_str(r#"{"sewing_resolution_cm": 3.0}"#).unwrap();
+        assert_eq!((set.sewing_resolution(false), set.sewing_resolution(true)), (3.0, 3.0));
+        // Never finer than the drape's own mesh: 0 (or anything finer) sews on it.
+        let fine = SimConfig::from_json_str(r#"{"sewing_resolution_cm": 0, "resolution_cm": 2.0}"#).unwrap();
+        assert_eq!(fine.sewing_resolution(false), 2.0);
+        let err = SimConfig::from_json_str(r#"{"sewing_resolution_cm": -1}"#).unwrap_err().to_string();
+        assert!(err.contains("sewing_resolution_cm") && err.contains(">= 0"), "{err}");
+    }
+}

@@ -243,8 +243,6 @@ pub fn drape_observed(
     log.sewing_gap_cm = gap(&state.x);
     if tracing::enabled!(tracing::Level::DEBUG) {
         log_widest_seams(sewn, &state.x);
-    }
-    if tracing::enabled!(tracing::Level::DEBUG) {
         tracing::debug!(hits = self_hits(sewn, &state.x), "self hits when sewing ends");
     }
     let sewn_x = match coarse {
