@@ -219,6 +219,15 @@ pub struct SimConfig {
     pub tension_friction_max_stretch: f64,
     /// Body collision thickness (cm): nodes are kept at least this far outside.
     pub thickness_cm: f64,
+    /// The second contact solve of a step constrains the nodes that the first solve's velocities carry
+    /// deeper than this fraction of `thickness_cm` into the contact band, and solves again; nodes they carry
+    /// only into its outer part stay clear of the body this step and are constrained from the next. At 1
+    /// (every node entering the band), the second solve ran on nearly every draping step: about 200 nodes of
+    /// a tee on a woman, half of them let go the step before, the two solves chattering over them. At 0.5
+    /// the shirting defaults on a woman and a man took 40 % fewer draping CG iterations (17,723 against
+    /// 29,783; wide trousers 58 draping steps against 109), all clean, none into the body for the
+    /// independent checker.
+    pub second_contact_depth: f64,
     /// Cloth self-collision thickness (cm); 0 turns self-collision off.
     pub self_thickness_cm: f64,
     /// While draping, self-collision also repels edges from edges, not only nodes from triangles (Bridson et
@@ -330,6 +339,7 @@ impl Default for SimConfig {
             static_steps: 10,
             max_speed: 300.0,
             thickness_cm: 0.3,
+            second_contact_depth: 0.5,
             self_thickness_cm: 0.25,
             self_collision_edges: true,
             floor: true,
@@ -584,6 +594,12 @@ impl SimConfig {
                     message: format!("must be a number, found {w}"),
                 });
             }
+        }
+        if !(0.0..=1.0).contains(&self.second_contact_depth) {
+            return Err(ConfigError::Invalid {
+                field: "second_contact_depth".into(),
+                message: format!("must be a fraction from 0 to 1 of thickness_cm, found {}", self.second_contact_depth),
+            });
         }
         if self.sewing_softening > 1.0 {
             return Err(ConfigError::Invalid {

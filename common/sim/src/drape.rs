@@ -80,6 +80,7 @@ pub(crate) fn params(cfg: &SimConfig, gravity: f64) -> StepParams {
         stick_speed: 0.5 * cfg.static_speed,
         tension_friction_max_stretch: cfg.tension_friction_max_stretch,
         second_contact_solve: gravity > 0.0 || cfg.second_contact_solve_while_sewing(),
+        second_contact_depth: cfg.second_contact_depth,
         hold: None,
         attachments: [None; Attached::ALL.len()],
     }

@@ -276,22 +276,34 @@ fn the_second_contact_solve_stops_nodes_that_only_the_solve_moves_toward_the_bod
     let bottom: Vec<usize> = (0..m.n).filter(|&i| g.positions[i].y < 0.5 + 1e-9).collect();
     assert!(bottom.len() >= 5);
     let floor = Floor { height: 0.0 };
-    let slowest_bottom = |second: bool| {
+    // The slowest downward speed of the bottom edge after a step with the top edge hit at `blow` cm/s, its
+    // lowest height, and the step's contacts.
+    let hit = |second: bool, blow: f64| {
         let mut s = State {
             x: g.positions.clone(),
-            v: g.positions.iter().map(|x| Vec3::new(0.0, if x.y > top - 1e-9 { -300.0 } else { 0.0 }, 0.0)).collect(),
+            v: g.positions.iter().map(|x| Vec3::new(0.0, if x.y > top - 1e-9 { -blow } else { 0.0 }, 0.0)).collect(),
         };
         let mut ws = Workspace::new(&m);
         let p = StepParams { second_contact_solve: second, ..params(&cfg, 0.0) };
         let r = step(&m, &mut s, &floor, &p, &mut ws);
-        (bottom.iter().map(|&i| s.v[i].y).fold(f64::INFINITY, f64::min), r.contacts)
+        let lowest = bottom.iter().map(|&i| s.x[i].y).fold(f64::INFINITY, f64::min);
+        (bottom.iter().map(|&i| s.v[i].y).fold(f64::INFINITY, f64::min), lowest, r.contacts)
     };
-    let (without, contacts_without) = slowest_bottom(false);
-    let (with, contacts_with) = slowest_bottom(true);
+    let (without, _, contacts_without) = hit(false, 300.0);
+    let (with, _, contacts_with) = hit(true, 300.0);
     assert_eq!(contacts_without, 0, "no prediction saw the bottom edge coming");
     assert!(without < -10.0, "the blow reaches the bottom edge: {without} cm/s");
     assert!(contacts_with >= bottom.len(), "{contacts_with} contacts");
     assert!(with >= -1e-6, "the bottom edge still approaches the floor at {with} cm/s");
+    // The step is linear in the blow: a blow that carries the bottom edge only into the band's outer part
+    // (to 0.22 cm, the second solve's depth 0.15 cm) leaves it free, and it stays out of the inner part.
+    let (depth, band) = (cfg.second_contact_depth * cfg.thickness_cm, cfg.thickness_cm);
+    assert!((0.0..band).contains(&depth));
+    let drop = -without * cfg.time_step;
+    let end = 0.5 * (depth + band) - 0.005;
+    let (_, lowest, contacts) = hit(true, 300.0 * (0.5 - end) / drop);
+    assert_eq!(contacts, 0, "the bottom edge was constrained on its way into the band's outer part");
+    assert!(lowest > depth && lowest < band, "the bottom edge ended at {lowest} cm");
 }
 
 #[test]

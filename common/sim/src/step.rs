@@ -47,6 +47,9 @@ pub struct StepParams {
     pub tension_friction_max_stretch: f64,
     /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
     pub second_contact_solve: bool,
+    /// The fraction of the thickness band the solve's velocities must carry a node into to be constrained
+    /// by the second solve (see `SimConfig::second_contact_depth`).
+    pub second_contact_depth: f64,
     /// Hold the garment's height while sewing (see [`Hold`]).
     pub hold: Option<Hold>,
     /// Per [`crate::model::Attached`] label, keep the model's nodes on those edges above a plane (see
@@ -320,7 +323,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     // A contact for node i when a predicted velocity brings it into (or keeps it in) the thickness band:
     // (normal, prescribed normal velocity change, normal velocity change the body supplies against the
     // predicted approach: the friction budget).
-    let contact_for = |i: usize, predicted: &[Vec3]| -> Option<(Vec3, f64, f64)> {
+    let contact_for = |i: usize, predicted: &[Vec3], band: f64| -> Option<(Vec3, f64, f64)> {
         let (x, v) = (state.x[i], state.v[i]);
         let reach = 2.0 * p.thickness + predicted.iter().map(|u| u.length()).fold(0.0, f64::max) * h;
         if ws.outside[i] >= reach {
@@ -328,7 +331,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         }
         let pr = collider.proximity_of(m, i, x, reach)?;
         let vn_pred = predicted.iter().map(|u| u.dot(pr.normal)).fold(f64::INFINITY, f64::min);
-        if pr.distance + vn_pred.min(0.0) * h >= p.thickness {
+        if pr.distance + vn_pred.min(0.0) * h >= band {
             return None;
         }
         // Leave the band gently: a tenth of the depth per step, so contacts never bounce.
@@ -350,7 +353,7 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
             // skirt's sway grew for hundreds of steps). The Jacobi step alone misses where the neighbours'
             // motion presses the node on (waists slid off hips).
             let v = state.v[i];
-            contact_for(i, &[v + gravity_dv, v + ws.a.blocks[m.diag_blocks[i]].inverse() * b[i]])
+            contact_for(i, &[v + gravity_dv, v + ws.a.blocks[m.diag_blocks[i]].inverse() * b[i]], p.thickness)
         })
         .collect();
     let mut contact_state = state_before;
@@ -382,15 +385,15 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     };
     let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
-    // (stiff cloth moves as a whole, which a Jacobi step does not see): those are constrained too and the
-    // system solved again from where it was. Left free, they ended inside the body and were projected out
+    // (stiff cloth moves as a whole, which a Jacobi step does not see): those they carry deeper than
+    // `second_contact_depth` of it are constrained too and the system solved again from where it was. Left free, they ended inside the body and were projected out
     // through the cloth over them (see `SimConfig::second_contact_solve_while_sewing` for when it is on).
     // Nodes let go this step are among them: let go, the solve may still carry one in (its neighbours held
     // by friction, the tension pulled a node on the underside of a ball into it).
     let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
         .into_par_iter()
         .filter(|&i| p.second_contact_solve && contacts[i].is_none())
-        .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]]).map(|c| (i, c)))
+        .filter_map(|i| contact_for(i, &[state.v[i] + dv[i]], p.second_contact_depth * p.thickness).map(|c| (i, c)))
         .collect();
     if !more.is_empty() {
         for &(i, c) in &more {
