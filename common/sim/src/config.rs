@@ -220,8 +220,8 @@ pub struct SimConfig {
     /// Body collision thickness (cm): nodes are kept at least this far outside.
     pub thickness_cm: f64,
     /// The second contact solve of a step constrains the nodes that the first solve's velocities carry
-    /// deeper than this fraction of `thickness_cm` into the contact band, and solves again; nodes they carry
-    /// only into its outer part stay clear of the body this step and are constrained from the next. At 1
+    /// closer to the body than this fraction of `thickness_cm`, and solves again; nodes they carry only into
+    /// the band's outer part stay clear of the body this step and are constrained from the next. At 1
     /// (every node entering the band), the second solve ran on nearly every draping step: about 200 nodes of
     /// a tee on a woman, half of them let go the step before, the two solves chattering over them. At 0.5
     /// the shirting defaults on a woman and a man took 40 % fewer draping CG iterations (17,723 against
@@ -637,5 +637,18 @@ mod tests {
         assert_eq!(fine.sewing_resolution(false), 2.0);
         let err = SimConfig::from_json_str(r#"{"sewing_resolution_cm": -1}"#).unwrap_err().to_string();
         assert!(err.contains("sewing_resolution_cm") && err.contains(">= 0"), "{err}");
+    }
+
+    #[test]
+    fn a_second_contact_depth_outside_0_to_1_is_refused_by_name() {
+        for bad in ["-0.1", "1.5"] {
+            let err =
+                SimConfig::from_json_str(&format!(r#"{{"second_contact_depth": {bad}}}"#)).unwrap_err().to_string();
+            assert!(err.contains("second_contact_depth") && err.contains("from 0 to 1"), "{err}");
+        }
+        for good in ["0", "0.5", "1"] {
+            let cfg = SimConfig::from_json_str(&format!(r#"{{"second_contact_depth": {good}}}"#)).unwrap();
+            assert_eq!(cfg.second_contact_depth, good.parse::<f64>().unwrap());
+        }
     }
 }

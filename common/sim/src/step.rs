@@ -47,8 +47,8 @@ pub struct StepParams {
     pub tension_friction_max_stretch: f64,
     /// Constrain the nodes that the solve's own velocities bring into the contact band, and solve again.
     pub second_contact_solve: bool,
-    /// The fraction of the thickness band the solve's velocities must carry a node into to be constrained
-    /// by the second solve (see `SimConfig::second_contact_depth`).
+    /// The second solve constrains the nodes the solve's velocities carry closer to the body than this
+    /// fraction of the thickness (see `SimConfig::second_contact_depth`).
     pub second_contact_depth: f64,
     /// Hold the garment's height while sewing (see [`Hold`]).
     pub hold: Option<Hold>,
@@ -385,9 +385,10 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     };
     let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
-    // (stiff cloth moves as a whole, which a Jacobi step does not see): those they carry deeper than
-    // `second_contact_depth` of it are constrained too and the system solved again from where it was. Left free, they ended inside the body and were projected out
-    // through the cloth over them (see `SimConfig::second_contact_solve_while_sewing` for when it is on).
+    // (stiff cloth moves as a whole, which a Jacobi step does not see): those they carry closer to the body
+    // than `second_contact_depth` of the band are constrained too and the system solved again from where it
+    // was. Left free, they ended inside the body and were projected out through the cloth over them (see
+    // `SimConfig::second_contact_solve_while_sewing` for when it is on).
     // Nodes let go this step are among them: let go, the solve may still carry one in (its neighbours held
     // by friction, the tension pulled a node on the underside of a ball into it).
     let more: Vec<(usize, (Vec3, f64, f64))> = (0..n)
