@@ -157,8 +157,11 @@ impl SpatialHash {
                 }
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        if lo != hi {
+            // Several cells: an item may be in more than one. (One cell's bucket holds its items in id order.)
+            out.sort_unstable();
+            out.dedup();
+        }
         out.retain(|&id| self.boxes[id as usize].intersects(aabb));
     }
 

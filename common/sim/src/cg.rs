@@ -4,7 +4,7 @@
 //! matrix itself with a symmetric Gauss-Seidel (SSOR) preconditioner, applied by Eisenstat's trick.
 
 use crate::math::{Mat3, Vec3};
-use crate::multigrid::{safe_inverse, Multigrid, SweepMatrix};
+use crate::multigrid::{safe_inverse, sweep_kind, Multigrid, SweepMatrix};
 use crate::sparse::{dot, sum_by, BlockMatrix, BlockPattern, CHUNK};
 use rayon::prelude::*;
 
@@ -47,11 +47,11 @@ impl Filter {
 pub enum Preconditioner<'a> {
     /// The inverse 3x3 diagonal blocks.
     BlockJacobi,
-    /// Symmetric successive over-relaxation with factor `omega` in (0, 2), sweeping in `order`
+    /// Symmetric successive over-relaxation with factor `omega` in (0, 2), sweeping in the layout's order
     /// ([`solve_ssor`], [`sweep_order`]).
-    Ssor { omega: f64, order: &'a [u32] },
-    /// An aggregation multigrid K-cycle with Gauss-Seidel sweeps in `order` ([`solve_multigrid`]).
-    Multigrid { order: &'a [u32] },
+    Ssor { omega: f64, layout: &'a SweepLayout },
+    /// An aggregation multigrid K-cycle with Gauss-Seidel sweeps in the layout's order ([`solve_multigrid`]).
+    Multigrid { layout: &'a SweepLayout },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -92,11 +92,11 @@ pub fn solve(
     preconditioner: Preconditioner,
 ) -> CgStats {
     match preconditioner {
-        Preconditioner::Ssor { omega, order } => {
-            return solve_ssor(&FilteredSystem::new(a, p, order, b, filter, x), x, tol, max_iter, omega)
+        Preconditioner::Ssor { omega, layout } => {
+            return solve_ssor(&FilteredSystem::new(a, p, layout, b, filter, x), x, tol, max_iter, omega)
         }
-        Preconditioner::Multigrid { order } => {
-            return solve_multigrid(&FilteredSystem::new(a, p, order, b, filter, x), x, tol, max_iter)
+        Preconditioner::Multigrid { layout } => {
+            return solve_multigrid(&FilteredSystem::new(a, p, layout, b, filter, x), x, tol, max_iter)
         }
         Preconditioner::BlockJacobi => {}
     }
@@ -367,14 +367,22 @@ struct FilteredSystem<'a> {
 }
 
 impl<'a> FilteredSystem<'a> {
-    fn new(a: &BlockMatrix, p: &BlockPattern, order: &'a [u32], b: &[Vec3], filter: &Filter, x: &[Vec3]) -> Self {
-        let (am, s) = filtered_sweep_matrix(a, p, order, filter);
+    fn new(
+        a: &BlockMatrix,
+        p: &BlockPattern,
+        layout: &'a SweepLayout,
+        b: &[Vec3],
+        filter: &Filter,
+        x: &[Vec3],
+    ) -> Self {
+        let order = &layout.order[..];
+        let (am, s) = filtered_sweep_matrix(a, layout, filter);
         let filtered = |i: usize, v: Vec3| s[i].map_or(v, |si| si * v);
-        let z: Vec<Vec3> = (0..x.len()).map(|i| x[i] - filtered(i, x[i])).collect();
+        let z: Vec<Vec3> = (0..x.len()).into_par_iter().map(|i| x[i] - filtered(i, x[i])).collect();
         let mut az = vec![Vec3::ZERO; x.len()];
         a.mul(p, &z, &mut az);
-        let rhs = order.iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
-        let y0 = order.iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
+        let rhs = order.par_iter().map(|&i| filtered(i as usize, b[i as usize] - az[i as usize])).collect();
+        let y0 = order.par_iter().map(|&i| filtered(i as usize, x[i as usize])).collect();
         Self { order, a: am, s, z, rhs, y0 }
     }
 
@@ -387,52 +395,105 @@ impl<'a> FilteredSystem<'a> {
     }
 }
 
-/// The filtered matrix Â = S A S + (I - S) d of [`solve_ssor`] in the sweep order `order` (row k is node
-/// `order[k]`, columns are sweep positions), and each node's filter S_i (`None` when free).
+/// Where the blocks of a model's filtered matrix go in the sweep order (fixed for a pattern and an order,
+/// so built once per model): row k is node `order[k]`; per row its diagonal block's index in the pattern,
+/// then its off-diagonal blocks as [`SweepMatrix`] keeps them (lower in its sweep range, upper in it, other
+/// ranges), each with the pattern index it comes from, its column (a sweep position) and its row's node.
+/// Filling a step's matrix is then a parallel copy, with no sorting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepLayout {
+    pub order: Vec<u32>,
+    diag: Vec<u32>,
+    start: Vec<usize>,
+    split: Vec<[usize; 2]>,
+    /// Per off-diagonal block: [pattern index, column, row's node].
+    src: Vec<[u32; 3]>,
+}
+
+impl SweepLayout {
+    /// The layout in [`sweep_order`].
+    pub fn new(p: &BlockPattern) -> Self {
+        let order = sweep_order(p);
+        let n = order.len();
+        let mut pos = vec![0u32; n];
+        for (k, &i) in order.iter().enumerate() {
+            pos[i as usize] = k as u32;
+        }
+        let (mut diag, mut start, mut split) =
+            (Vec::with_capacity(n), Vec::with_capacity(n + 1), Vec::with_capacity(n));
+        let mut src = Vec::with_capacity(p.cols.len().saturating_sub(n));
+        let mut row: Vec<[u32; 3]> = Vec::new();
+        for (k, &i) in order.iter().enumerate() {
+            let iu = i as usize;
+            row.clear();
+            for kk in p.row_start[iu]..p.row_start[iu + 1] {
+                let c = p.cols[kk];
+                if c == i {
+                    diag.push(kk as u32);
+                } else {
+                    row.push([kk as u32, pos[c as usize], i]);
+                }
+            }
+            row.sort_by_key(|b| (sweep_kind(k, b[1]), b[1]));
+            let count = |kind: u8| row.iter().filter(|b| sweep_kind(k, b[1]) == kind).count();
+            let (lower, upper) = (count(0), count(1));
+            start.push(src.len());
+            split.push([src.len() + lower, src.len() + lower + upper]);
+            src.extend_from_slice(&row);
+        }
+        start.push(src.len());
+        Self { order, diag, start, split, src }
+    }
+
+    pub fn n(&self) -> usize {
+        self.order.len()
+    }
+}
+
+/// The filtered matrix Â = S A S + (I - S) d of [`solve_ssor`] in the sweep order of `layout` (columns are
+/// sweep positions), and each node's filter S_i (`None` when free).
 pub(crate) fn filtered_sweep_matrix(
     a: &BlockMatrix,
-    p: &BlockPattern,
-    order: &[u32],
+    layout: &SweepLayout,
     filter: &Filter,
 ) -> (SweepMatrix, Vec<Option<Mat3>>) {
-    let n = order.len();
+    let n = layout.n();
     let mut s: Vec<Option<Mat3>> = vec![None; n];
     for &(i, m) in &filter.constrained {
         s[i as usize] = Some(m);
     }
-    let mut pos = vec![0u32; n];
-    for (k, &i) in order.iter().enumerate() {
-        pos[i as usize] = k as u32;
-    }
-    let (diag, rows): (Vec<Mat3>, Vec<Vec<(u32, Mat3)>>) = order
+    let diag: Vec<Mat3> = layout
+        .order
         .par_iter()
-        .map(|&i| {
-            let i = i as usize;
-            let mut row = Vec::with_capacity(p.row_start[i + 1] - p.row_start[i]);
-            let mut diag = Mat3::ZERO;
-            for kk in p.row_start[i]..p.row_start[i + 1] {
-                let c = p.cols[kk] as usize;
-                let mut blk = a.blocks[kk];
-                if c == i {
-                    if let Some(si) = s[i] {
-                        let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
-                        blk = si * blk * si + (Mat3::IDENTITY - si) * scale;
-                    }
-                    diag = blk;
-                    continue;
+        .zip(&layout.diag)
+        .map(|(&i, &kk)| {
+            let blk = a.blocks[kk as usize];
+            match s[i as usize] {
+                Some(si) => {
+                    let scale = (blk.x_axis.x + blk.y_axis.y + blk.z_axis.z) / 3.0;
+                    si * blk * si + (Mat3::IDENTITY - si) * scale
                 }
-                if let Some(si) = s[i] {
-                    blk = si * blk;
-                }
-                if let Some(sc) = s[c] {
-                    blk *= sc;
-                }
-                row.push((pos[c], blk));
+                None => blk,
             }
-            (diag, row)
         })
-        .unzip();
-    (SweepMatrix::from_rows(diag, rows), s)
+        .collect();
+    let blocks: Vec<(Mat3, u32)> = layout
+        .src
+        .par_iter()
+        .map(|&[kk, col, i]| {
+            let mut blk = a.blocks[kk as usize];
+            if let Some(si) = s[i as usize] {
+                blk = si * blk;
+            }
+            if let Some(sc) = s[layout.order[col as usize] as usize] {
+                blk *= sc;
+            }
+            (blk, col)
+        })
+        .collect();
+    let diag_inv = diag.par_iter().map(|d| safe_inverse(*d)).collect();
+    let m = SweepMatrix { diag, diag_inv, start: layout.start.clone(), split: layout.split.clone(), blocks };
+    (m, s)
 }
 
 /// [`solve`] on the filtered system of [`solve_ssor`], preconditioned by an aggregation multigrid K-cycle
@@ -504,12 +565,12 @@ pub(crate) mod tests {
         f.constrain(0, Mat3::from_diagonal(Vec3::new(0.0, 1.0, 1.0)));
         let mut x = vec![Vec3::ZERO; n];
         x[0].x = 0.25; // prescribed
-        let order = sweep_order(&p);
+        let layout = SweepLayout::new(&p);
         for pre in [
             Preconditioner::BlockJacobi,
-            Preconditioner::Ssor { omega: 1.0, order: &order },
-            Preconditioner::Ssor { omega: 1.5, order: &order },
-            Preconditioner::Multigrid { order: &order },
+            Preconditioner::Ssor { omega: 1.0, layout: &layout },
+            Preconditioner::Ssor { omega: 1.5, layout: &layout },
+            Preconditioner::Multigrid { layout: &layout },
         ] {
             let mut x = x.clone();
             let st = solve(&a, &p, &b, &f, &mut x, 1e-10, 500, pre);
@@ -529,6 +590,44 @@ pub(crate) mod tests {
 
     /// A stiff square sheet (a grid of springs much stiffer than its masses, as cloth at a step's time
     /// scale), larger than a sweep range, with contacts (one direction fixed) and pinned nodes.
+    #[test]
+    fn the_sweep_layout_puts_each_filtered_block_in_its_row_and_kind() {
+        // 3600 nodes: two sweep ranges, with nodes constrained along a normal and held.
+        let (p, a, _, f, _) = stiff_sheet(60);
+        let layout = SweepLayout::new(&p);
+        let (m, s) = filtered_sweep_matrix(&a, &layout, &f);
+        let filtered = |i: usize, blk: Mat3| match s[i] {
+            Some(si) => si * blk,
+            None => blk,
+        };
+        for (k, &i) in layout.order.iter().enumerate() {
+            let i = i as usize;
+            let d = a.blocks[p.index(i as u32, i as u32)];
+            let want = match s[i] {
+                Some(si) => si * d * si + (Mat3::IDENTITY - si) * ((d.x_axis.x + d.y_axis.y + d.z_axis.z) / 3.0),
+                None => d,
+            };
+            assert_eq!(m.diag[k], want, "row {k}");
+            // The row's blocks: every off-diagonal block of the pattern's row once, filtered on both sides,
+            // sorted by kind (lower, upper, other ranges), then column.
+            let row = &m.blocks[m.start[k]..m.start[k + 1]];
+            assert_eq!(row.len(), p.row_start[i + 1] - p.row_start[i] - 1, "row {k}");
+            let keys: Vec<(u8, u32)> = row.iter().map(|&(_, c)| (sweep_kind(k, c), c)).collect();
+            assert!(keys.windows(2).all(|w| w[0] < w[1]), "row {k}: {keys:?}");
+            let count = |kind: u8| keys.iter().filter(|key| key.0 == kind).count();
+            assert_eq!(m.split[k], [m.start[k] + count(0), m.start[k] + count(0) + count(1)], "row {k}");
+            for &(blk, c) in row {
+                let j = layout.order[c as usize] as usize;
+                let want = filtered(i, a.blocks[p.index(i as u32, j as u32)]);
+                let want = match s[j] {
+                    Some(sj) => want * sj,
+                    None => want,
+                };
+                assert_eq!(blk, want, "row {k}, column {c}");
+            }
+        }
+    }
+
     pub(crate) fn stiff_sheet(side: usize) -> (BlockPattern, BlockMatrix, Vec<Vec3>, Filter, Vec<Vec3>) {
         let n = side * side;
         let id = |r: usize, c: usize| (r * side + c) as u32;
@@ -580,13 +679,13 @@ pub(crate) mod tests {
     /// two threads as on one.
     fn assert_better(
         side: usize,
-        better: impl Fn(&[u32]) -> Preconditioner,
-        worse: impl Fn(&[u32]) -> Preconditioner,
+        better: impl Fn(&SweepLayout) -> Preconditioner,
+        worse: impl Fn(&SweepLayout) -> Preconditioner,
         factor: usize,
     ) {
         let (p, a, b, f, x0) = stiff_sheet(side);
-        let order = sweep_order(&p);
-        let mut seen = order.clone();
+        let layout = SweepLayout::new(&p);
+        let mut seen = layout.order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..p.rows() as u32).collect::<Vec<_>>(), "the sweep order is a permutation");
         let run = |threads: usize, pre: Preconditioner| {
@@ -595,8 +694,8 @@ pub(crate) mod tests {
             let st = pool.install(|| solve(&a, &p, &b, &f, &mut x, 1e-10, 5000, pre));
             (x, st)
         };
-        let (xw, w) = run(1, worse(&order));
-        let (xb, bs) = run(1, better(&order));
+        let (xw, w) = run(1, worse(&layout));
+        let (xb, bs) = run(1, better(&layout));
         assert!(w.converged && bs.converged, "{bs:?} {w:?}");
         assert!(factor * bs.iterations < w.iterations, "{} iterations against {}", bs.iterations, w.iterations);
         let scale = xw.iter().map(|v| v.length()).fold(0.0, f64::max);
@@ -608,7 +707,7 @@ pub(crate) mod tests {
             let fixed = |v: Vec3| v - si * v;
             assert!((fixed(xb[i]) - fixed(x0[i])).length() < 1e-12, "node {i}");
         }
-        let (x2, st2) = run(2, better(&order));
+        let (x2, st2) = run(2, better(&layout));
         assert_eq!(st2.iterations, bs.iterations);
         assert!(xb.iter().zip(&x2).all(|(a, b)| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits)));
     }
@@ -616,7 +715,7 @@ pub(crate) mod tests {
     #[test]
     fn ssor_solves_what_block_jacobi_solves_in_fewer_iterations_on_any_thread_count() {
         // 3600 nodes: two sweep ranges.
-        assert_better(60, |order| Preconditioner::Ssor { omega: 1.0, order }, |_| Preconditioner::BlockJacobi, 2);
+        assert_better(60, |layout| Preconditioner::Ssor { omega: 1.0, layout }, |_| Preconditioner::BlockJacobi, 2);
     }
 
     #[test]
@@ -624,8 +723,8 @@ pub(crate) mod tests {
         // 6400 nodes: four sweep ranges, three levels. 24 iterations against SSOR's 207 (45 with V-cycles).
         assert_better(
             80,
-            |order| Preconditioner::Multigrid { order },
-            |order| Preconditioner::Ssor { omega: 1.0, order },
+            |layout| Preconditioner::Multigrid { layout },
+            |layout| Preconditioner::Ssor { omega: 1.0, layout },
             6,
         );
     }

@@ -29,8 +29,9 @@ pub struct Model {
     pub bend_hessian: Vec<f64>,
     pub spring_blocks: Vec<[usize; 4]>,
     pub diag_blocks: Vec<usize>,
-    /// The order SSOR sweeps the nodes in ([`crate::cg::sweep_order`]).
-    pub sweep_order: Vec<u32>,
+    /// The order the sweeps of SSOR and multigrid take the nodes in ([`crate::cg::sweep_order`]), and where
+    /// the blocks of the filtered matrix go in it.
+    pub sweep: crate::cg::SweepLayout,
     /// Undirected unique node edges (for checks and self-collision exclusion).
     pub edges: Vec<[u32; 2]>,
     /// Per node, its neighbours along `edges`, increasing.
@@ -171,7 +172,7 @@ impl Model {
         let spring_blocks =
             springs.iter().map(|s| std::array::from_fn(|ij| pattern.index(s[ij / 2], s[ij % 2]))).collect();
         let diag_blocks = (0..n as u32).map(|i| pattern.index(i, i)).collect();
-        let sweep_order = crate::cg::sweep_order(&pattern);
+        let sweep = crate::cg::SweepLayout::new(&pattern);
         let placed = weld.node_positions(&g.positions);
         let spring_anchors = springs.iter().map(|s| (placed[s[0] as usize] + placed[s[1] as usize]) * 0.5).collect();
         let mut ignores_arms = vec![true; n];
@@ -205,7 +206,7 @@ impl Model {
             bend_hessian,
             spring_blocks,
             diag_blocks,
-            sweep_order,
+            sweep,
             neighbours,
             self_exclude,
             edges,

@@ -52,10 +52,9 @@ impl SweepMatrix {
             .par_iter_mut()
             .enumerate()
             .map(|(k, row)| {
-                let range = k / SWEEP_CHUNK;
-                let kind = |c: u32| if c as usize / SWEEP_CHUNK != range { 2u8 } else { u8::from(c as usize > k) };
-                row.sort_by_key(|&(c, _)| (kind(c), c));
-                [row.iter().filter(|r| kind(r.0) == 0).count(), row.iter().filter(|r| kind(r.0) == 1).count()]
+                row.sort_by_key(|&(c, _)| (sweep_kind(k, c), c));
+                let count = |kind: u8| row.iter().filter(|r| sweep_kind(k, r.0) == kind).count();
+                [count(0), count(1)]
             })
             .collect();
         let mut start = Vec::with_capacity(n + 1);
@@ -167,6 +166,16 @@ impl SweepMatrix {
             colours.push(taken.trailing_ones().min(63) as u8);
         }
         colours
+    }
+}
+
+/// Where column `c` of row `k` goes in a [`SweepMatrix`] row: 0 lower in the row's sweep range, 1 upper in
+/// it, 2 in another range.
+pub fn sweep_kind(k: usize, c: u32) -> u8 {
+    if c as usize / SWEEP_CHUNK != k / SWEEP_CHUNK {
+        2
+    } else {
+        u8::from(c as usize > k)
     }
 }
 
@@ -353,22 +362,28 @@ fn norm(m: &Mat3) -> f64 {
 /// node, numbered in the order they were started.
 fn aggregate(a: &SweepMatrix, theta: f64) -> Vec<u32> {
     let n = a.n();
-    let dn: Vec<f64> = a.diag.iter().map(norm).collect();
-    let strong = |k: usize| {
-        let dn = &dn;
-        a.blocks[a.start[k]..a.start[k + 1]].iter().filter_map(move |&(b, c)| {
-            let s = norm(&b);
-            (s >= theta * (dn[k] * dn[c as usize]).sqrt()).then_some((c as usize, s))
+    let dn: Vec<f64> = a.diag.par_iter().map(norm).collect();
+    // Per node, its strong neighbours and their coupling strength, in row order.
+    let strong: Vec<Vec<(usize, f64)>> = (0..n)
+        .into_par_iter()
+        .map(|k| {
+            a.blocks[a.start[k]..a.start[k + 1]]
+                .iter()
+                .filter_map(|&(b, c)| {
+                    let s = norm(&b);
+                    (s >= theta * (dn[k] * dn[c as usize]).sqrt()).then_some((c as usize, s))
+                })
+                .collect()
         })
-    };
+        .collect();
     let mut agg = vec![u32::MAX; n];
     let mut count = 0u32;
     for k in 0..n {
-        if agg[k] != u32::MAX || strong(k).next().is_none() || strong(k).any(|(c, _)| agg[c] != u32::MAX) {
+        if agg[k] != u32::MAX || strong[k].is_empty() || strong[k].iter().any(|&(c, _)| agg[c] != u32::MAX) {
             continue;
         }
         agg[k] = count;
-        for (c, _) in strong(k) {
+        for &(c, _) in &strong[k] {
             agg[c] = count;
         }
         count += 1;
@@ -378,17 +393,16 @@ fn aggregate(a: &SweepMatrix, theta: f64) -> Vec<u32> {
         if *g != u32::MAX {
             continue;
         }
-        let best =
-            strong(k).filter(|&(c, _)| first[c] != u32::MAX).fold(
-                None,
-                |best: Option<(usize, f64)>, (c, s)| match best {
-                    Some((_, bs)) if bs >= s => best,
-                    _ => Some((c, s)),
-                },
-            );
+        let best = strong[k].iter().filter(|&&(c, _)| first[c] != u32::MAX).fold(
+            None,
+            |best: Option<(usize, f64)>, &(c, s)| match best {
+                Some((_, bs)) if bs >= s => best,
+                _ => Some((c, s)),
+            },
+        );
         *g = match best {
             Some((c, _)) => first[c],
-            None if strong(k).next().is_none() => u32::MAX, // coupled to nothing: the sweeps solve it exactly
+            None if strong[k].is_empty() => u32::MAX, // coupled to nothing: the sweeps solve it exactly
             None => {
                 count += 1;
                 count - 1
@@ -401,29 +415,40 @@ fn aggregate(a: &SweepMatrix, theta: f64) -> Vec<u32> {
 /// P^T A P for the piecewise-constant prolongation P of `aggregate`: block (I, J) is the sum of the blocks
 /// (i, j) with i in I and j in J, added in the fine matrix's row order.
 fn galerkin(a: &SweepMatrix, aggregate: &[u32], nc: usize) -> SweepMatrix {
-    let mut rows: Vec<Vec<(u32, Mat3)>> = vec![Vec::new(); nc];
-    let mut diag = vec![Mat3::ZERO; nc];
-    for k in 0..a.n() {
-        let g = aggregate[k] as usize;
-        if aggregate[k] == u32::MAX {
-            continue;
-        }
-        diag[g] += a.diag[k];
-        for &(b, c) in &a.blocks[a.start[k]..a.start[k + 1]] {
-            let gc = aggregate[c as usize];
-            if gc == u32::MAX {
-                continue;
-            }
-            if gc as usize == g {
-                diag[g] += b;
-            } else {
-                rows[g].push((gc, b));
-            }
-        }
+    // The fine rows of each aggregate, in row order (a counting sort).
+    let mut members_start = vec![0usize; nc + 1];
+    for &g in aggregate.iter().filter(|&&g| g != u32::MAX) {
+        members_start[g as usize + 1] += 1;
     }
-    let merged = rows
-        .into_iter()
-        .map(|mut row| {
+    for g in 0..nc {
+        members_start[g + 1] += members_start[g];
+    }
+    let mut fill = members_start.clone();
+    let mut members = vec![0u32; members_start[nc]];
+    for (k, &g) in aggregate.iter().enumerate().filter(|(_, &g)| g != u32::MAX) {
+        members[fill[g as usize]] = k as u32;
+        fill[g as usize] += 1;
+    }
+    let (diag, rows): (Vec<Mat3>, Vec<Vec<(u32, Mat3)>>) = (0..nc)
+        .into_par_iter()
+        .map(|g| {
+            let mut diag = Mat3::ZERO;
+            let mut row: Vec<(u32, Mat3)> = Vec::new();
+            for &k in &members[members_start[g]..members_start[g + 1]] {
+                let k = k as usize;
+                diag += a.diag[k];
+                for &(b, c) in &a.blocks[a.start[k]..a.start[k + 1]] {
+                    let gc = aggregate[c as usize];
+                    if gc == u32::MAX {
+                        continue;
+                    }
+                    if gc as usize == g {
+                        diag += b;
+                    } else {
+                        row.push((gc, b));
+                    }
+                }
+            }
             row.sort_by_key(|&(c, _)| c); // stable: equal columns keep their order
             let mut out: Vec<(u32, Mat3)> = Vec::with_capacity(row.len());
             for (c, b) in row {
@@ -432,10 +457,10 @@ fn galerkin(a: &SweepMatrix, aggregate: &[u32], nc: usize) -> SweepMatrix {
                     _ => out.push((c, b)),
                 }
             }
-            out
+            (diag, out)
         })
-        .collect();
-    SweepMatrix::from_rows(diag, merged)
+        .unzip();
+    SweepMatrix::from_rows(diag, rows)
 }
 
 /// The dense lower Cholesky factor of a small level (3n x 3n, row-major); a pivot that is not positive
@@ -479,11 +504,11 @@ fn dense_cholesky(a: &SweepMatrix) -> (Vec<f64>, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cg::{filtered_sweep_matrix, sweep_order, tests::stiff_sheet};
+    use crate::cg::{filtered_sweep_matrix, tests::stiff_sheet, SweepLayout};
 
     fn sheet_matrix(side: usize) -> SweepMatrix {
         let (p, a, _, f, _) = stiff_sheet(side);
-        filtered_sweep_matrix(&a, &p, &sweep_order(&p), &f).0
+        filtered_sweep_matrix(&a, &SweepLayout::new(&p), &f).0
     }
 
     fn wave(n: usize, phase: f64) -> Vec<Vec3> {
@@ -525,8 +550,9 @@ mod tests {
         // r = A x for a known x: the error of one application is x - M r, measured in the energy norm.
         let side = 80;
         let (p, full, _, f, _) = stiff_sheet(side);
-        let order = sweep_order(&p);
-        let a = filtered_sweep_matrix(&full, &p, &order, &f).0;
+        let layout = SweepLayout::new(&p);
+        let a = filtered_sweep_matrix(&full, &layout, &f).0;
+        let order = &layout.order;
         let mg = Multigrid::new(&a);
         assert!(mg.levels.len() >= 3, "{} levels: the K-cycle needs two coarse levels", mg.levels.len());
         // A smooth displacement of the sheet (row k of the matrix is node order[k]).

@@ -96,8 +96,9 @@ pub fn repel(m: &Model, x: &[Vec3], v: &mut [Vec3], thickness: f64, friction: f6
     let mean_edge =
         m.tris.iter().map(|t| (x[t[0] as usize] - x[t[1] as usize]).length()).sum::<f64>() / m.tris.len() as f64;
     let cell = 2.0 * mean_edge.max(thickness);
+    // Each build is serial: the two run side by side.
     let (Ok(tri_hash), Ok(edge_hash)) =
-        (SpatialHash::from_aabbs(cell, &tri_boxes), SpatialHash::from_aabbs(cell, &edge_boxes))
+        rayon::join(|| SpatialHash::from_aabbs(cell, &tri_boxes), || SpatialHash::from_aabbs(cell, &edge_boxes))
     else {
         return 0;
     };

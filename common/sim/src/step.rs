@@ -228,24 +228,33 @@ fn assemble_elastic(m: &Model, x: &[Vec3], mat: &MaterialParams, k: &mut BlockMa
         .zip(&m.rest)
         .map(|(t, r)| evaluate(r, &mat.membrane, t.map(|i| x[i as usize]), true))
         .collect();
-    let mut energy = 0.0;
-    for ((t, e), idx) in m.tris.iter().zip(&evals).zip(&m.tri_blocks) {
-        energy += e.energy;
-        for i in 0..3 {
-            force[t[i] as usize] -= e.grad[i];
+    let bends: Vec<_> = m.bend.par_iter().map(|s| s.energy_grad(mat.bend, s.nodes.map(|i| x[i as usize]))).collect();
+    // The Hessian's blocks on one thread, the energy and forces (membrane, then bending) on the other: each
+    // sum is taken in the order one loop over the triangles, then the bending stencils, takes it.
+    let scatter_hessian = || {
+        for (e, idx) in evals.iter().zip(&m.tri_blocks) {
+            for (b, h) in idx.iter().zip(&e.hess) {
+                k.blocks[*b] += *h;
+            }
         }
-        for (b, h) in idx.iter().zip(&e.hess) {
-            k.blocks[*b] += *h;
+    };
+    let scatter_forces = || {
+        let mut energy = 0.0;
+        for (t, e) in m.tris.iter().zip(&evals) {
+            energy += e.energy;
+            for i in 0..3 {
+                force[t[i] as usize] -= e.grad[i];
+            }
         }
-    }
-    for s in &m.bend {
-        let (e, g) = s.energy_grad(mat.bend, s.nodes.map(|i| x[i as usize]));
-        energy += e;
-        for i in 0..4 {
-            force[s.nodes[i] as usize] -= g[i];
+        for (s, (e, g)) in m.bend.iter().zip(&bends) {
+            energy += e;
+            for i in 0..4 {
+                force[s.nodes[i] as usize] -= g[i];
+            }
         }
-    }
-    energy
+        energy
+    };
+    rayon::join(scatter_hessian, scatter_forces).1
 }
 
 /// Advance `state` by one step.
@@ -380,8 +389,8 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
     }
     let pre = match p.preconditioner {
         StepPreconditioner::BlockJacobi => Preconditioner::BlockJacobi,
-        StepPreconditioner::Ssor(omega) => Preconditioner::Ssor { omega, order: &m.sweep_order },
-        StepPreconditioner::Multigrid => Preconditioner::Multigrid { order: &m.sweep_order },
+        StepPreconditioner::Ssor(omega) => Preconditioner::Ssor { omega, layout: &m.sweep },
+        StepPreconditioner::Multigrid => Preconditioner::Multigrid { layout: &m.sweep },
     };
     let mut cg = solve(&ws.a, &m.pattern, &b, &filter, &mut dv, p.cg_tolerance, p.cg_max_iterations, pre);
     // The solve's own velocities, a better prediction than either above, may bring more nodes into the band
