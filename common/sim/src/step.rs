@@ -189,6 +189,7 @@ pub struct StepReport {
 pub struct Workspace {
     k: BlockMatrix,
     a: BlockMatrix,
+    /// The velocity change's buffer (its values are not carried from one step to the next).
     dv: Vec<Vec3>,
     /// What each node's contact did last step.
     contact: Vec<ContactState>,
@@ -367,7 +368,14 @@ pub fn step(m: &Model, state: &mut State, collider: &dyn Collider, p: &StepParam
         .collect();
     let mut contact_state = state_before;
     let mut filter = Filter::free();
+    // CG starts from no velocity change, not from the last step's: the part of a step's solve that CG leaves
+    // unsolved then repeats none of the last one. On 8 wool drapes (a flared skirt and a tee, woman and man),
+    // started from the last step's, the first residual was 1.8 times the right-hand side's (1.6-2.1), and
+    // sewing (capped at `sewing_cg_max_iterations`) carried the unsolved part from step to step: from zero,
+    // the drapes took 15 % less time, sewn in about as many steps, the skirts at rest in 43-96 draping steps
+    // instead of 61-100, all clean.
     let mut dv = std::mem::take(&mut ws.dv);
+    dv.fill(Vec3::ZERO);
     let mut n_contacts = 0;
     let mut constrain = |i: usize, c: (Vec3, f64, f64), filter: &mut Filter, dv: &mut [Vec3]| {
         let (nrm, dvn, _) = c;
