@@ -11,7 +11,7 @@ use crate::step::{step, State, StepParams, Workspace};
 use gf_mesh::{assemble, AssemblyOptions, Garment, WeldMap};
 
 /// Square panels of side `size` cm, horizontal (normal +Y) at height `y`, optionally two of them stitched.
-fn sheet(size: f64, y: f64, resolution: f64) -> Garment {
+pub(crate) fn sheet(size: f64, y: f64, resolution: f64) -> Garment {
     let text = format!(
         r#"{{"pattern": {{"panels": {{"sheet": {{"vertices": [[0, 0], [{size}, 0], [{size}, {size}], [0, {size}]],
         "edges": [{{"endpoints": [0, 1]}}, {{"endpoints": [1, 2]}}, {{"endpoints": [2, 3]}}, {{"endpoints": [3, 0]}}],

@@ -778,6 +778,31 @@ mod tests {
     }
 
     #[test]
+    fn a_step_does_not_depend_on_the_velocity_change_left_in_the_workspace() {
+        // CG starts from no velocity change: whatever the last step left in the buffer, the same state and
+        // contacts step to the same bits (started from the buffer, a solve stopped at its tolerance would not).
+        let ball = Sphere { centre: Vec3::ZERO, radius: 15.0 };
+        let g = crate::scenario_tests::sheet(30.0, 15.6, 2.0);
+        let cfg = crate::config::SimConfig::default();
+        let m = Model::new(&g, &gf_mesh::WeldMap::identity(g.uv.len()), Vec::new(), cfg.material.density).unwrap();
+        let p = crate::drape::params(&cfg, cfg.gravity);
+        let mut s = State { x: g.positions.clone(), v: vec![Vec3::ZERO; m.n] };
+        let mut ws = Workspace::new(&m);
+        for _ in 0..10 {
+            step(&m, &mut s, &ball, &p, &mut ws);
+        }
+        assert!(ws.contact.iter().any(|c| *c != ContactState::Free), "the sheet lies on the ball");
+        let (mut s1, mut ws1, mut s2, mut ws2) = (s.clone(), ws.clone(), s.clone(), ws.clone());
+        ws2.dv.iter_mut().enumerate().for_each(|(i, v)| *v = Vec3::new(i as f64, -30.0, 7.0));
+        let r1 = step(&m, &mut s1, &ball, &p, &mut ws1);
+        let r2 = step(&m, &mut s2, &ball, &p, &mut ws2);
+        assert!(r1.cg.iterations > 0 && r1.cg.iterations == r2.cg.iterations);
+        let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&s1.x), bits(&s2.x));
+        assert_eq!(bits(&s1.v), bits(&s2.v));
+    }
+
+    #[test]
     fn the_attachment_force_is_minus_its_energy_gradient_with_exact_derivatives() {
         let w = Attachment { level: 100.0, stiffness: 2e5, damping: 900.0, reach: 40.0 };
         let (mass, d) = (2e-5, 1e-6);
