@@ -4,7 +4,7 @@
 //! matrix itself with a symmetric Gauss-Seidel (SSOR) preconditioner, applied by Eisenstat's trick.
 
 use crate::math::{Mat3, Vec3};
-use crate::multigrid::{safe_inverse, sweep_kind, Multigrid, SweepMatrix};
+use crate::multigrid::{safe_inverse, sort_sweep_row, Multigrid, SweepMatrix};
 use crate::sparse::{dot, sum_by, BlockMatrix, BlockPattern, CHUNK};
 use rayon::prelude::*;
 
@@ -434,9 +434,7 @@ impl SweepLayout {
                     row.push([kk as u32, pos[c as usize], i]);
                 }
             }
-            row.sort_by_key(|b| (sweep_kind(k, b[1]), b[1]));
-            let count = |kind: u8| row.iter().filter(|b| sweep_kind(k, b[1]) == kind).count();
-            let (lower, upper) = (count(0), count(1));
+            let [lower, upper] = sort_sweep_row(k, &mut row, |b| b[1]);
             start.push(src.len());
             split.push([src.len() + lower, src.len() + lower + upper]);
             src.extend_from_slice(&row);
@@ -546,6 +544,7 @@ fn solve_multigrid(sys: &FilteredSystem, x: &mut [Vec3], tol: f64, max_iter: usi
 pub(crate) mod tests {
     use super::*;
     use crate::math::outer;
+    use crate::multigrid::sweep_kind;
 
     #[test]
     fn solves_a_spd_chain_with_a_constraint() {

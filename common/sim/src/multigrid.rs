@@ -48,15 +48,8 @@ impl SweepMatrix {
     pub fn from_rows(diag: Vec<Mat3>, mut rows: Vec<Vec<(u32, Mat3)>>) -> Self {
         let n = diag.len();
         // Per row, sorted into lower / upper / other ranges; its number of lower and upper blocks.
-        let counts: Vec<[usize; 2]> = rows
-            .par_iter_mut()
-            .enumerate()
-            .map(|(k, row)| {
-                row.sort_by_key(|&(c, _)| (sweep_kind(k, c), c));
-                let count = |kind: u8| row.iter().filter(|r| sweep_kind(k, r.0) == kind).count();
-                [count(0), count(1)]
-            })
-            .collect();
+        let counts: Vec<[usize; 2]> =
+            rows.par_iter_mut().enumerate().map(|(k, row)| sort_sweep_row(k, row, |&(c, _)| c)).collect();
         let mut start = Vec::with_capacity(n + 1);
         let mut split = Vec::with_capacity(n);
         let mut blocks = Vec::with_capacity(rows.iter().map(Vec::len).sum());
@@ -177,6 +170,14 @@ pub fn sweep_kind(k: usize, c: u32) -> u8 {
     } else {
         u8::from(c as usize > k)
     }
+}
+
+/// Sorts the off-diagonal entries of row `k` (column `col` of each) as a [`SweepMatrix`] keeps them: by
+/// [`sweep_kind`], then column; returns how many are lower and how many upper in the row's range.
+pub fn sort_sweep_row<T>(k: usize, row: &mut [T], col: impl Fn(&T) -> u32) -> [usize; 2] {
+    row.sort_by_key(|e| (sweep_kind(k, col(e)), col(e)));
+    let count = |kind: u8| row.iter().filter(|e| sweep_kind(k, col(e)) == kind).count();
+    [count(0), count(1)]
 }
 
 /// The inverse of a diagonal block (the identity for a singular one, which SPD systems do not have).
